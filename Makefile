@@ -1,0 +1,28 @@
+# The README's two commands: `make run` and `make test`. Each creates .venv on first use.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: run test test-slow bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(PY) -m inrjax $(ARGS)
+
+test: $(STAMP)
+	JAX_PLATFORMS=cpu $(PY) -m pytest $(PYTEST_ARGS)
+
+test-slow: $(STAMP)
+	JAX_PLATFORMS=cpu $(PY) -m pytest -m slow $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	$(PY) bench/fit_throughput.py
+
+clean:
+	rm -rf $(VENV) outputs multirun .pytest_cache
