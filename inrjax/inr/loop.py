@@ -1,0 +1,94 @@
+"""The host loop of a fit: compiled chunks, checkpoints, progress bar.
+
+The device does all arithmetic inside :func:`~inrjax.inr.train.make_fit`'s
+``run_chunk``; this loop only moves a scalar or two per chunk to the host.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import jax
+import numpy as np
+from tqdm.auto import tqdm
+
+from inrjax.inr.data import FitData
+from inrjax.inr.train import Fit, FitState, Hyper
+from inrjax.io.checkpoints import CheckpointStore
+
+
+def compiled(fit: Fit, cohort: bool):
+    """``(init, run_chunk)`` jitted, vmapped over the leading volunteer axis for a cohort."""
+    init, chunk = fit.init, fit.run_chunk
+    if cohort:
+        init, chunk = jax.vmap(init), jax.vmap(chunk)
+    return jax.jit(init), jax.jit(chunk, donate_argnums=0)
+
+
+def run_fit(
+    fit: Fit,
+    data: FitData,
+    key: jax.Array,
+    hyper: Hyper,
+    *,
+    cohort: bool = False,
+    checkpoints: CheckpointStore | None = None,
+    progress: bool = True,
+    stop_after_chunks: int | None = None,
+    on_checkpoint=None,
+) -> tuple[FitState, list[dict[str, Any]]]:
+    """Run (or resume) a fit to the end.
+
+    Args:
+      fit: from :func:`~inrjax.inr.train.make_fit`.
+      data: one sweep's :class:`FitData`, or a stacked cohort with ``cohort=True``.
+      key: the fit's root key (``[V]`` keys for a cohort).
+      hyper: continuous knobs (``[V]``-batched for a cohort).
+      checkpoints: resume from and save to this store.
+      progress: draw a progress bar (epoch, loss, samples/s).
+      stop_after_chunks: stop early after this many chunks in total (for tests).
+      on_checkpoint: callback ``(chunk_index)`` after each save (for tests).
+    Returns:
+      ``(state, history)``; ``history`` holds per-chunk mean metrics, with ``chunk``.
+    """
+    init, chunk = compiled(fit, cohort)
+    state = init(key, data, hyper)
+    start, history = 0, []
+    if checkpoints is not None:
+        restored = checkpoints.restore_latest(state)
+        if restored is not None:
+            start, state, history = restored
+            state = jax.device_put(state)
+    num_slots = data.frames.shape[-3]
+    end = fit.num_chunks if stop_after_chunks is None else min(fit.num_chunks, stop_after_chunks)
+    volunteers = data.frames.shape[0] if cohort else 1
+    bar = tqdm(total=fit.num_chunks, initial=start, disable=not progress, unit="chunk", dynamic_ncols=True)
+    try:
+        for c in range(start, end):
+            t0 = time.perf_counter()
+            state, m = chunk(state, data, hyper)
+            m = {k: float(np.mean(v)) for k, v in jax.device_get(m).items()}
+            dt = time.perf_counter() - t0
+            step = (c + 1) * fit.steps_per_chunk
+            m.update(chunk=c + 1, step=step, seconds=dt)
+            history.append(m)
+            rate = volunteers * fit.steps_per_chunk * fit.samples_per_step / dt
+            epoch = step / num_slots if fit.samples_per_step and fit.total_steps % num_slots == 0 else None
+            bar.set_postfix_str(
+                (f"epoch {epoch:.0f} " if epoch is not None and fit.steps_per_chunk % num_slots == 0 else f"step {step} ")
+                + f"loss {m['loss']:.4f} {rate:,.0f} samples/s"
+            )
+            bar.update(1)
+            last = c + 1 == fit.num_chunks
+            if checkpoints is not None and ((c + 1) % _every(checkpoints) == 0 or last):
+                checkpoints.save(c + 1, state, history)
+                if on_checkpoint is not None:
+                    on_checkpoint(c + 1)
+    finally:
+        bar.close()
+    return state, history
+
+
+def _every(checkpoints: CheckpointStore) -> int:
+    return getattr(checkpoints, "every", 1)

@@ -1,0 +1,110 @@
+"""The INR of the paper: positional encoding + SIREN trunk + two linear heads.
+
+SIREN (Sitzmann et al. 2020): ``h = sin(omega0 (W x + b))``; first layer
+``W ~ U(-1/n, 1/n)``, later layers ``W ~ U(-sqrt(6/n)/omega0, sqrt(6/n)/omega0)``
+with ``n`` the fan-in, so activations stay distributed as arcsine through depth.
+The model is written for ONE point and vmapped over points by the caller.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import math
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from inrjax.inr.encoding import positional_encoding
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Static (shape-defining) model settings.
+
+    Attributes:
+      num_freqs: L of the positional encoding (paper: 10); 0 = no sines.
+      include_input: keep the raw coordinates in the encoding.
+      depth: number of SIREN layers (paper: 6).
+      width: hidden width (paper: 256).
+      omega0: first-layer frequency (Sitzmann: 30).
+      hidden_omega0: frequency of later layers (Sitzmann: 30).
+      num_classes: M, label classes including background.
+    """
+
+    num_freqs: int = 10
+    include_input: bool = True
+    depth: int = 6
+    width: int = 256
+    omega0: float = 30.0
+    hidden_omega0: float = 30.0
+    num_classes: int = 2
+
+
+def _uniform(bound: float) -> Callable:
+    def init(key, shape, dtype=jnp.float32):
+        return jax.random.uniform(key, shape, dtype, -bound, bound)
+
+    return init
+
+
+class SineLayer(nn.Module):
+    """``sin(omega0 (W x + b))`` with Sitzmann's initialisation."""
+
+    features: int
+    omega0: float
+    is_first: bool
+
+    @nn.compact
+    def __call__(self, x: jnp.ndarray) -> jnp.ndarray:
+        fan_in = x.shape[-1]
+        bound = 1.0 / fan_in if self.is_first else math.sqrt(6.0 / fan_in) / self.omega0
+        dense = nn.Dense(
+            self.features, kernel_init=_uniform(float(bound)),
+            bias_init=_uniform(1.0 / math.sqrt(fan_in)),
+        )
+        return jnp.sin(self.omega0 * dense(x))
+
+
+class Field(nn.Module):
+    """Intensity and label field at one normalised point.
+
+    ``__call__(p [3]) -> (intensity [], logits [M])``.
+    """
+
+    config: ModelConfig
+
+    @nn.compact
+    def __call__(self, p: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+        c = self.config
+        h = positional_encoding(p, c.num_freqs, c.include_input)
+        for i in range(c.depth):
+            h = SineLayer(c.width, c.omega0 if i == 0 else c.hidden_omega0, is_first=i == 0)(h)
+        head_bound = math.sqrt(6.0 / c.width) / c.hidden_omega0
+        intensity = nn.Dense(1, kernel_init=_uniform(head_bound), name="intensity_head")(h)[0]
+        logits = nn.Dense(c.num_classes, kernel_init=_uniform(head_bound), name="label_head")(h)
+        return intensity, logits
+
+
+def make_field(config: ModelConfig):
+    """Return ``(init(key) -> params, apply(params, p [B, 3]) -> (intensity [B], logits [B, M]))``."""
+    module = Field(config)
+
+    def init(key: jax.Array):
+        return module.init(key, jnp.zeros(3, jnp.float32))["params"]
+
+    def apply(params, points: jnp.ndarray):
+        return jax.vmap(lambda p: module.apply({"params": params}, p))(points)
+
+    return init, apply
+
+
+def flops_per_point(config: ModelConfig) -> int:
+    """Multiply-add FLOPs (x2) of one forward pass through the dense layers."""
+    from inrjax.inr.encoding import encoded_dim
+
+    dims = [encoded_dim(config.num_freqs, config.include_input)] + [config.width] * config.depth
+    dense = sum(2 * a * b for a, b in zip(dims[:-1], dims[1:]))
+    return dense + 2 * config.width * (1 + config.num_classes)
