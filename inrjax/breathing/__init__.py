@@ -1,0 +1,15 @@
+"""Breathing compensation: exhale-phase frame selection and segmentation QC (paper Sec. II-B, II-C)."""
+
+from inrjax.breathing.phase import (
+    BreathingPhaseError,
+    NoExhaleMinimaError,
+    button_mask,
+    exhale_mask,
+    exhale_minima,
+    phase_mask,
+)
+
+__all__ = [
+    "BreathingPhaseError", "NoExhaleMinimaError", "button_mask", "exhale_mask", "exhale_minima",
+    "phase_mask",
+]
