@@ -8,8 +8,9 @@ from inrjax.breathing.phase import (
     exhale_minima,
     phase_mask,
 )
+from inrjax.breathing.qc import QCError, QCResult, clean_labels, largest_component, segmentation_qc
 
 __all__ = [
     "BreathingPhaseError", "NoExhaleMinimaError", "button_mask", "exhale_mask", "exhale_minima",
-    "phase_mask",
+    "phase_mask", "QCError", "QCResult", "clean_labels", "largest_component", "segmentation_qc",
 ]

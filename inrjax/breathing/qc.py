@@ -1,0 +1,134 @@
+"""Segmentation quality control per slice (paper Sec. II-C).
+
+Per slice the largest connected component of each foreground class is kept
+(spurious blobs of the segmenter go). The aorta's radius (equivalent-circle
+radius of its component, mm) is then tracked along the sweep with a moving
+average over the previous *good* slices; a slice whose radius departs from that
+average by more than ``max_rel_change`` is flagged. A flagged slice gets semantic
+weight 0 (the cross-entropy term is switched off for it) while its intensity loss
+stays. Empty slices (no aorta) are flagged too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy import ndimage
+
+
+class QCError(ValueError):
+    """Bad input to segmentation QC; the message names the field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class QCResult:
+    """Outcome of :func:`segmentation_qc`.
+
+    Attributes:
+      labels: ``[N, H, W]`` int32 cleaned labels (largest component per class per slice).
+      weight: ``[N]`` float32 semantic-loss weight, 1 for good slices, 0 for flagged ones.
+      flagged: ``[N]`` bool, ``weight == 0``.
+      radius_mm: ``[N]`` equivalent-circle radius of the aorta component, mm (NaN if empty).
+      reference_mm: ``[N]`` moving-average radius the slice was compared with, mm.
+    """
+
+    labels: np.ndarray
+    weight: np.ndarray
+    flagged: np.ndarray
+    radius_mm: np.ndarray
+    reference_mm: np.ndarray
+
+
+def largest_component(mask: np.ndarray, connectivity: int = 2) -> np.ndarray:
+    """``[H, W]`` bool: the largest connected component of ``mask [H, W]`` (empty stays empty).
+
+    Args:
+      connectivity: 1 (4-neighbours) or 2 (8-neighbours).
+    """
+    structure = ndimage.generate_binary_structure(2, connectivity)
+    lab, n = ndimage.label(mask, structure=structure)
+    if n <= 1:
+        return lab > 0
+    sizes = np.bincount(lab.ravel())
+    sizes[0] = 0
+    return lab == int(np.argmax(sizes))
+
+
+def clean_labels(labels: np.ndarray, connectivity: int = 2) -> np.ndarray:
+    """``[N, H, W]`` int32: per slice and per foreground class, only the largest component."""
+    labels = np.asarray(labels)
+    out = np.zeros(labels.shape, np.int32)
+    for i in range(labels.shape[0]):
+        for c in np.unique(labels[i]):
+            if c == 0:
+                continue
+            out[i][largest_component(labels[i] == c, connectivity)] = c
+    return out
+
+
+def segmentation_qc(
+    labels: np.ndarray,
+    pixel_spacing_mm: tuple[float, float],
+    *,
+    aorta_class: int = 1,
+    max_rel_change: float = 0.25,
+    window: int = 5,
+    connectivity: int = 2,
+    slice_mask: np.ndarray | None = None,
+) -> QCResult:
+    """Largest component per slice, radius moving average, flag departures (paper Sec. II-C).
+
+    Args:
+      labels: ``[N, H, W]`` int labels, slices in sweep order, 0 = background.
+      pixel_spacing_mm: ``(sx, sz)``: mm per column and per row
+        (:func:`inrjax.data.calibration.pixel_spacing_mm`).
+      aorta_class: class whose radius is tracked.
+      max_rel_change: flag a slice if ``|r - r_ref| > max_rel_change * r_ref``.
+      window: the moving average runs over this many previous good slices.
+      connectivity: 1 (4-) or 2 (8-neighbour) components.
+      slice_mask: optional ``[N]`` bool, slices to judge (e.g. the exhale frames); the others
+        get weight 0 and do not update the average.
+    Returns:
+      :class:`QCResult`.
+    Raises:
+      QCError: wrong shapes, non-positive spacing, or no slice containing the aorta.
+    """
+    labels = np.asarray(labels)
+    if labels.ndim != 3:
+        raise QCError(f"labels: expected shape [N, H, W], got {list(labels.shape)}")
+    if not np.issubdtype(labels.dtype, np.integer):
+        raise QCError(f"labels: dtype must be integer, got {labels.dtype}")
+    sx, sz = (float(v) for v in pixel_spacing_mm)
+    if not (sx > 0 and sz > 0):
+        raise QCError(f"pixel_spacing_mm: must be positive, got {(sx, sz)}")
+    if window < 1 or not max_rel_change > 0:
+        raise QCError(f"window must be >= 1 and max_rel_change > 0, got {window}, {max_rel_change}")
+    n = labels.shape[0]
+    judged = np.ones(n, bool) if slice_mask is None else np.asarray(slice_mask, bool)
+    if judged.shape != (n,):
+        raise QCError(f"slice_mask: expected shape [{n}], got {list(judged.shape)}")
+
+    clean = clean_labels(labels, connectivity)
+    area = (clean == aorta_class).reshape(n, -1).sum(axis=1) * (sx * sz)
+    radius = np.where(area > 0, np.sqrt(area / np.pi), np.nan)
+    present = judged & (area > 0)
+    if not present.any():
+        raise QCError(f"labels: no judged slice contains class {aorta_class} (the aorta)")
+
+    # Seed the average with the median of the first `window` present slices, so a bad first
+    # slice cannot become the reference; the seed drops out after `window` good slices.
+    seed = float(np.median(radius[np.flatnonzero(present)[:window]]))
+    history: list[float] = [seed]
+    flagged = np.ones(n, bool)
+    reference = np.full(n, np.nan)
+    for i in range(n):
+        ref = float(np.mean(history[-window:]))
+        reference[i] = ref
+        if present[i] and abs(radius[i] - ref) <= max_rel_change * ref:
+            flagged[i] = False
+            history.append(float(radius[i]))
+    return QCResult(
+        labels=clean, weight=(~flagged).astype(np.float32), flagged=flagged,
+        radius_mm=radius, reference_mm=reference,
+    )
