@@ -62,23 +62,22 @@ def run_fit(
             state = jax.device_put(state)
     num_slots = data.frames.shape[-3]
     end = fit.num_chunks if stop_after_chunks is None else min(fit.num_chunks, stop_after_chunks)
-    volunteers = data.frames.shape[0] if cohort else 1
     bar = tqdm(total=fit.num_chunks, initial=start, disable=not progress, unit="chunk", dynamic_ncols=True)
     try:
         for c in range(start, end):
             t0 = time.perf_counter()
             state, m = chunk(state, data, hyper)
-            m = {k: float(np.mean(v)) for k, v in jax.device_get(m).items()}
+            m = jax.device_get(m)
+            active_steps = float(np.sum(m.pop("active_steps")))
+            m = {k: float(np.mean(v)) for k, v in m.items()}
             dt = time.perf_counter() - t0
             step = (c + 1) * fit.steps_per_chunk
             m.update(chunk=c + 1, step=step, seconds=dt)
             history.append(m)
-            rate = volunteers * fit.steps_per_chunk * fit.samples_per_step / dt
-            epoch = step / num_slots if fit.samples_per_step and fit.total_steps % num_slots == 0 else None
-            bar.set_postfix_str(
-                (f"epoch {epoch:.0f} " if epoch is not None and fit.steps_per_chunk % num_slots == 0 else f"step {step} ")
-                + f"loss {m['loss']:.4f} {rate:,.0f} samples/s"
-            )
+            rate = active_steps * fit.samples_per_step / dt  # summed over volunteers
+            m["samples_per_s"] = rate
+            where = f"epoch {step // num_slots}" if fit.batch_kind == "slice" else f"step {step}"
+            bar.set_postfix_str(f"{where} loss {m['loss']:.4f} {rate:,.0f} samples/s")
             bar.update(1)
             last = c + 1 == fit.num_chunks
             if checkpoints is not None and ((c + 1) % _every(checkpoints) == 0 or last):

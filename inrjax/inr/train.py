@@ -100,6 +100,7 @@ class Fit(NamedTuple):
     total_steps: int
     steps_per_chunk: int
     samples_per_step: int
+    batch_kind: str
 
     @property
     def num_chunks(self) -> int:
@@ -211,6 +212,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         TRACE_COUNT["run_chunk"] += 1
         state, m = jax.lax.scan(lambda s, _: train_step(s, data, hyper), state, None, length=steps_per_chunk)
         n = jnp.maximum(m["active"].sum(), 1.0)
-        return state, {k: (v * m["active"]).sum() / n for k, v in m.items() if k != "active"}
+        out = {k: (v * m["active"]).sum() / n for k, v in m.items() if k != "active"}
+        return state, {**out, "active_steps": m["active"].sum()}
 
-    return Fit(init, run_chunk, apply, total_steps, steps_per_chunk, samples_per_step)
+    return Fit(init, run_chunk, apply, total_steps, steps_per_chunk, samples_per_step, train_cfg.batch)

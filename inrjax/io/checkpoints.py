@@ -24,6 +24,8 @@ import orbax.checkpoint as ocp
 from inrjax.io.atomic import write_text
 
 log = logging.getLogger(__name__)
+# Orbax logs every save at INFO through absl; keep run logs readable.
+logging.getLogger("absl").setLevel(logging.WARNING)
 
 
 class CheckpointMismatchError(RuntimeError):

@@ -1,0 +1,16 @@
+# The main job. `make run` (= `python -m inrjax`) runs this default:
+# the analytic tube sweep, the `fast` fit, dense sampling, a mesh and metrics.
+defaults:
+  - base_config
+  - data: synthetic
+  - inr: fast
+  - train: fast
+  - sampling: default
+  - mesh: cubes
+  - hydra: default
+  - optional debug: null
+  - optional experiment: null
+  - _self_
+
+experiment: default
+seed: 0

@@ -1,0 +1,8 @@
+# Outputs go to outputs/<experiment>/<date>/<time>/ (multiruns: multirun/<experiment>/<date>/<time>/<job>).
+run:
+  dir: outputs/${experiment}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+sweep:
+  dir: multirun/${experiment}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  subdir: ${hydra.job.num}
+job:
+  chdir: false

@@ -1,0 +1,4 @@
+spacing_mm: 1.0
+chunk: 65536
+write_nifti: true
+write_mha: true

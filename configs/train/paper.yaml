@@ -1,0 +1,10 @@
+# The paper's schedule: batch = one slice (all its pixels), 1000 epochs, Adam, lr 1e-3.
+# About 100 h on a 2-core CPU for a 300 x 256 x 256 sweep; use the GPU.
+name: paper
+batch: slice
+epochs: 1000
+steps_per_chunk: 1000
+lr: 1.0e-3
+lr_final_factor: 1.0
+semantic_lambda: 1.0
+checkpoint_every: 10

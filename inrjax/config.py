@@ -1,0 +1,133 @@
+"""Typed configuration: dataclass schemas registered in Hydra's ConfigStore.
+
+This is the only module of the package that imports Hydra. YAML files under
+``configs/`` fill these schemas; :func:`to_typed` turns a composed DictConfig
+into plain frozen dataclasses that the rest of the code takes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig, OmegaConf
+
+
+@dataclass
+class DataConfig:
+    """Where the sweep comes from.
+
+    kind: ``synthetic`` (analytic tube), ``npz`` (a saved Sweep), ``plus`` (PLUS sequence
+    + config XML) or ``sim`` (the simulated robot + volunteer).
+    holdout_every: every k-th training-eligible frame is held out for evaluation (0: none).
+    """
+
+    kind: str = "synthetic"
+    path: Optional[str] = None
+    plus_config: Optional[str] = None
+    num_frames: int = 48
+    width_px: int = 64
+    height_px: int = 64
+    length_mm: float = 96.0
+    radius_mm: float = 10.0
+    breathing_mm: float = 0.0
+    breathing_period_s: float = 4.0
+    frame_rate_hz: float = 10.0
+    holdout_every: int = 4
+
+
+@dataclass
+class InrConfig:
+    """Network shape (see :class:`inrjax.inr.siren.ModelConfig`)."""
+
+    num_freqs: int = 10
+    include_input: bool = True
+    depth: int = 6
+    width: int = 256
+    omega0: float = 30.0
+    hidden_omega0: float = 30.0
+
+
+@dataclass
+class TrainSchema:
+    """Fit schedule (see :class:`inrjax.inr.train.TrainConfig`)."""
+
+    name: str = "fast"
+    batch: str = "pixels"
+    batch_size: int = 2048
+    epochs: int = 1000
+    steps: int = 1000
+    steps_per_chunk: int = 100
+    lr: float = 1e-3
+    lr_final_factor: float = 0.1
+    semantic_lambda: float = 1.0
+    checkpoint_every: int = 1
+
+
+@dataclass
+class SamplingConfig:
+    """Dense field sampling: voxel spacing (mm), chunk size (points per compiled call)."""
+
+    spacing_mm: float = 1.0
+    chunk: int = 65536
+    write_nifti: bool = True
+    write_mha: bool = True
+
+
+@dataclass
+class MeshConfig:
+    """Surface extraction: ``cubes`` (marching cubes of the label probability) or ``paper``."""
+
+    method: str = "cubes"
+    level: float = 0.5
+
+
+@dataclass
+class Config:
+    """The whole run.
+
+    resume_from: a previous run directory whose checkpoints this run continues.
+    """
+
+    experiment: str = "default"
+    seed: int = 0
+    progress: bool = True
+    checkpoint: bool = True
+    resume_from: Optional[str] = None
+    data: DataConfig = field(default_factory=DataConfig)
+    inr: InrConfig = field(default_factory=InrConfig)
+    train: TrainSchema = field(default_factory=TrainSchema)
+    sampling: SamplingConfig = field(default_factory=SamplingConfig)
+    mesh: MeshConfig = field(default_factory=MeshConfig)
+
+
+def register() -> None:
+    """Register the schemas (idempotent)."""
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=Config)
+    cs.store(group="data", name="base_data", node=DataConfig)
+    cs.store(group="inr", name="base_inr", node=InrConfig)
+    cs.store(group="train", name="base_train", node=TrainSchema)
+    cs.store(group="sampling", name="base_sampling", node=SamplingConfig)
+    cs.store(group="mesh", name="base_mesh", node=MeshConfig)
+
+
+def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
+    """A composed config as a :class:`Config` of plain dataclasses (unknown keys rejected)."""
+    if isinstance(cfg, DictConfig):
+        cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg = {k: v for k, v in cfg.items() if k != "hydra"}
+    kinds = {f.name: f.type for f in dataclasses.fields(Config)}
+    sub = {"data": DataConfig, "inr": InrConfig, "train": TrainSchema, "sampling": SamplingConfig, "mesh": MeshConfig}
+    out = {}
+    for k, v in cfg.items():
+        if k not in kinds:
+            raise ValueError(f"config: unknown key {k!r}")
+        out[k] = sub[k](**v) if k in sub else v
+    return Config(**out)
+
+
+def as_dict(cfg: Config) -> dict[str, Any]:
+    return dataclasses.asdict(cfg)

@@ -1,0 +1,100 @@
+"""Dense evaluation of a trained field on an axis-aligned world grid, in chunks.
+
+A 256^3 grid is 16.7 M points; evaluating it at once would hold every layer's
+activations for all of them. Points are instead generated and evaluated one fixed
+-size chunk at a time by one compiled function, and only the outputs (intensity
+and foreground probability, float32) are kept on the host.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    """An axis-aligned voxel grid in world mm.
+
+    Attributes:
+      origin_mm: ``[3]`` world position of the centre of voxel (0, 0, 0).
+      spacing_mm: ``[3]`` voxel size.
+      shape: ``(X, Y, Z)`` number of voxels per axis.
+    """
+
+    origin_mm: tuple[float, float, float]
+    spacing_mm: tuple[float, float, float]
+    shape: tuple[int, int, int]
+
+    @property
+    def num_voxels(self) -> int:
+        return int(np.prod(self.shape))
+
+    def voxel_centres(self, flat_index: np.ndarray) -> np.ndarray:
+        """World mm ``[K, 3]`` of the voxels with C-order flat indices ``[K]``."""
+        ijk = np.stack(np.unravel_index(flat_index, self.shape), -1)
+        return np.asarray(self.origin_mm) + ijk * np.asarray(self.spacing_mm)
+
+    @classmethod
+    def covering(cls, lo_mm, hi_mm, spacing_mm: float | tuple, max_voxels_per_axis: int = 512) -> "Grid":
+        """The grid of isotropic (or given) spacing whose voxel centres span ``[lo, hi]``."""
+        lo, hi = np.asarray(lo_mm, float), np.asarray(hi_mm, float)
+        sp = np.broadcast_to(np.asarray(spacing_mm, float), (3,))
+        shape = np.maximum(np.ceil((hi - lo) / sp).astype(int) + 1, 2)
+        if (shape > max_voxels_per_axis).any():
+            raise ValueError(
+                f"Grid.covering: {tuple(shape)} voxels at spacing {tuple(sp)} mm exceeds "
+                f"{max_voxels_per_axis} per axis; raise the spacing"
+            )
+        centre = 0.5 * (lo + hi)
+        origin = centre - 0.5 * (shape - 1) * sp
+        return cls(tuple(origin), tuple(sp), tuple(int(s) for s in shape))
+
+
+def make_evaluator(apply: Callable, chunk: int = 65536):
+    """Compile ``eval(params, center, half, grid_arrays, start) -> (intensity [chunk], prob [chunk, M])``.
+
+    The chunk's voxel centres are computed on the device from ``start`` (the first
+    flat index), so no coordinate array crosses from the host.
+    """
+
+    @jax.jit
+    def evaluate(params, center, half, origin, spacing, shape, start):
+        idx = start + jnp.arange(chunk)
+        k = idx % shape[2]
+        j = (idx // shape[2]) % shape[1]
+        i = idx // (shape[1] * shape[2])
+        world = origin + jnp.stack([i, j, k], -1).astype(jnp.float32) * spacing
+        intensity, logits = apply(params, (world - center) / half)
+        return intensity, jax.nn.softmax(logits, -1)
+
+    return evaluate
+
+
+def sample_field(apply: Callable, params, center_mm, half_extent_mm, grid: Grid, chunk: int = 65536):
+    """Evaluate the field at every voxel centre of ``grid``.
+
+    Returns:
+      ``(intensity [X, Y, Z] float32, probs [X, Y, Z, M] float32)`` (class probabilities).
+    """
+    evaluate = make_evaluator(apply, chunk)
+    n = grid.num_voxels
+    args = (
+        params, jnp.asarray(center_mm, jnp.float32), jnp.asarray(half_extent_mm, jnp.float32),
+        jnp.asarray(grid.origin_mm, jnp.float32), jnp.asarray(grid.spacing_mm, jnp.float32),
+        jnp.asarray(grid.shape, jnp.int32),
+    )
+    intensity = np.empty(n, np.float32)
+    probs = None
+    for start in range(0, n, chunk):
+        it, pr = jax.device_get(evaluate(*args, jnp.asarray(start, jnp.int32)))
+        stop = min(start + chunk, n)
+        if probs is None:
+            probs = np.empty((n, pr.shape[-1]), np.float32)
+        intensity[start:stop] = it[: stop - start]
+        probs[start:stop] = pr[: stop - start]
+    return intensity.reshape(grid.shape), probs.reshape(grid.shape + (probs.shape[-1],))
