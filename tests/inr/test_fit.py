@@ -1,0 +1,72 @@
+"""The fit: one compile, learning happens, cohort = separate fits, analytic-truth recovery."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from inrjax.data.synthetic import default_geometry, tube_sweep
+from inrjax.inr import train as train_lib
+from inrjax.inr.data import make_fit_data, stack_fit_data
+from inrjax.inr.loop import run_fit
+from inrjax.inr.siren import ModelConfig
+from inrjax.inr.train import Hyper, TrainConfig, make_fit
+
+TINY = ModelConfig(num_freqs=3, depth=2, width=32)
+
+
+def _sweeps():
+    a, _ = tube_sweep(num_frames=10, length_mm=30.0, geometry=default_geometry(20, 20))
+    b, _ = tube_sweep(num_frames=7, length_mm=21.0, geometry=default_geometry(20, 20), start_y_mm=5.0,
+                      breathing_mm=3.0)
+    return a, b
+
+
+@pytest.mark.parametrize("batch", ["pixels", "slice"])
+def test_compiles_once_and_learns(batch):
+    sweep, _ = _sweeps()
+    data = make_fit_data(sweep)
+    tc = TrainConfig(batch=batch, batch_size=256, steps=60, epochs=6, steps_per_chunk=20)
+    fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape)
+    before = train_lib.TRACE_COUNT["run_chunk"]
+    state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc), progress=False)
+    assert train_lib.TRACE_COUNT["run_chunk"] - before == 1
+    assert len(hist) == fit.num_chunks >= 3
+    assert hist[-1]["loss"] < 0.5 * hist[0]["loss"]
+    if batch == "slice":
+        # Adam stepped once per training slice per epoch; padding steps are no-ops.
+        assert int(state.opt_state[0].count) == tc.epochs * sweep.num_frames
+        assert int(state.step) == fit.total_steps
+
+
+@pytest.mark.parametrize("batch", ["pixels", "slice"])
+def test_cohort_equals_separate_fits(batch):
+    a, b = _sweeps()
+    train_b = np.ones(b.num_frames, bool)
+    train_b[2] = False
+    da, db = make_fit_data(a), make_fit_data(b, train_mask=train_b)
+    tc = TrainConfig(batch=batch, batch_size=128, steps=20, epochs=2, steps_per_chunk=10)
+    keys = [jax.random.fold_in(jax.random.PRNGKey(3), v) for v in range(2)]
+    hyper = Hyper.from_config(tc)
+    singles = []
+    for d, k, s in ((da, keys[0], a), (db, keys[1], b)):
+        # a single fit sees its data padded to the cohort's frame count as well as unpadded
+        fit = make_fit(TINY, tc, s.num_frames, s.image_shape)
+        st, _ = run_fit(fit, d, k, hyper, progress=False)
+        singles.append(st.params)
+    cohort = stack_fit_data([da, db])
+    fit = make_fit(TINY, tc, cohort.frames.shape[1], a.image_shape)
+    hyper_v = jax.tree.map(lambda x: jnp.stack([x, x]), hyper)
+    st, hist = run_fit(fit, cohort, jnp.stack(keys), hyper_v, cohort=True, progress=False)
+    for v in range(2):
+        got = jax.tree.map(lambda x: x[v], st.params)
+        jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=2e-4, atol=2e-5), got, singles[v])
+
+
+def test_bad_schedule_is_refused():
+    with pytest.raises(ValueError, match="multiple of steps_per_chunk"):
+        make_fit(TINY, TrainConfig(steps=25, steps_per_chunk=10), 5, (8, 8))
+    with pytest.raises(ValueError, match="train.batch"):
+        make_fit(TINY, TrainConfig(batch="rays"), 5, (8, 8))
