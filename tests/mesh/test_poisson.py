@@ -1,0 +1,40 @@
+"""The paper's meshing chain (hull, FPS, normals, screened Poisson) on analytic volumes."""
+
+import numpy as np
+import trimesh
+
+from inrjax.mesh import label_points, reconstruct_paper, reconstruct_points
+
+KW = dict(k=2000, depth=7)  # small enough for the shared CPU
+
+
+def mean_abs_distance(mesh, sdf, n=20000):
+    pts, _ = trimesh.sample.sample_surface(mesh.to_trimesh(), n, seed=0)
+    return float(np.abs(sdf(pts)).mean())
+
+
+def test_sphere_paper_path(sphere_case):
+    R, sdf, vol = sphere_case
+    mesh, info = reconstruct_paper(vol, **KW)
+    assert mean_abs_distance(mesh, sdf) < 0.3
+    assert info["watertight"] and info["n_fps_points"] == 2000
+    np.testing.assert_allclose(info["volume_mm3"], 4 / 3 * np.pi * R**3, rtol=0.03)
+
+
+def test_tube_paper_path(tube_case):
+    (R, L), sdf, vol = tube_case
+    mesh, info = reconstruct_paper(vol, **KW)
+    assert mean_abs_distance(mesh, sdf) < 0.3
+    assert info["watertight"]
+    np.testing.assert_allclose(info["volume_mm3"], np.pi * R**2 * L + 4 / 3 * np.pi * R**3, rtol=0.03)
+
+
+def test_tube_point_cloud_path(tube_case):
+    # The literal label point cloud (voxel centres), slices across y, given as points + ids.
+    (R, L), sdf, vol = tube_case
+    pts, ids = label_points(vol)
+    np.testing.assert_allclose(pts[:, 1], vol.origin_mm[1] + ids * vol.spacing_mm[1])
+    mesh, info = reconstruct_points(pts, ids, sweep_axis=1, **KW)
+    # Voxel-centre hulls sit inside the boundary by a fraction of the 0.5 mm voxel.
+    assert mean_abs_distance(mesh, sdf) < 0.3
+    assert info["watertight"]
