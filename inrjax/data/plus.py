@@ -149,6 +149,15 @@ def _read_mha(path: Path) -> tuple[np.ndarray, dict[str, str]]:
                 raise SweepError(
                     f"{path}: truncated: compressed pixel data is {payload} bytes, header says {want}"
                 )
+            # ITK only logs "Uncompress failed" and returns garbage on a damaged zlib stream,
+            # so inflate it once here to fail loudly.
+            need = int(np.prod(dims)) * int(hdr.get("ElementNumberOfChannels", "1"))
+            try:
+                got = len(zlib.decompress(raw[offset : offset + (want or payload)]))
+            except zlib.error as e:
+                raise SweepError(f"{path}: corrupt zlib pixel data ({e})") from e
+            if got < need:
+                raise SweepError(f"{path}: truncated: pixel data inflates to {got} bytes, DimSize needs {need}")
         else:
             etype = hdr.get("ElementType", "MET_UCHAR")
             size = {"MET_UCHAR": 1, "MET_CHAR": 1, "MET_USHORT": 2, "MET_SHORT": 2, "MET_FLOAT": 4}.get(etype, 1)

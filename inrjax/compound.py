@@ -1,0 +1,98 @@
+"""CLI: reconstruct a volume from a PLUS sequence as PLUS's ``VolumeReconstructor`` does.
+
+    python -m inrjax.compound --sequence SEQ.igs.mha --config PLUS_CONFIG.xml --out VOLUME.mha
+
+Reads ``ImageToProbe`` and the ``VolumeReconstruction`` element from the config, builds
+``ImageToReference`` per frame, compounds with :func:`inrjax.baselines.compounding.compound`
+and writes an MHA / NIfTI (by extension, SimpleITK) with PLUS's origin, spacing and extent,
+atomically. Grey levels stay uint8, 0 = never hit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from inrjax.baselines.compounding import CompoundedVolume, CompoundingOptions, compound
+from inrjax.data import plus
+from inrjax.io.atomic import atomic_path
+
+
+def reconstruct(
+    sequence: str | os.PathLike,
+    config: str | os.PathLike,
+    *,
+    image_frame: str | None = None,
+    reference_frame: str | None = None,
+    extent_rule: str = "legacy",
+) -> CompoundedVolume:
+    """Reconstruct ``sequence`` with the settings of the PLUS ``config`` XML.
+
+    ``image_frame``/``reference_frame`` default to the config's ``ImageCoordinateFrame``/
+    ``ReferenceCoordinateFrame`` attributes, else ``Image``/``Reference`` (PLUS's
+    ``--image-to-reference-transform=ImageToReference``).
+    """
+    cfg = plus.read_plus_config(config)
+    seq = plus.read_sequence(sequence)
+    attrs = cfg.volume_reconstruction
+    if not attrs:
+        raise plus.SweepError(f"{cfg.path}: no VolumeReconstruction element")
+    img = image_frame or attrs.get("ImageCoordinateFrame", "Image")
+    ref = reference_frame or attrs.get("ReferenceCoordinateFrame", "Reference")
+    W_T_I, ok = plus.transform_chain(seq, img, ref, cfg)
+    valid = ok & seq.image_ok
+    opts = CompoundingOptions.from_plus(attrs, cfg.hole_filling)
+    opts = CompoundingOptions(**{**opts.__dict__, "extent_rule": extent_rule})
+    return compound(seq.frames, W_T_I, valid, opts)
+
+
+def write_volume(result: CompoundedVolume, path: str | os.PathLike, *, compress: bool = False) -> Path:
+    """Write ``result.volume`` (``[nz, ny, nx]``) to MHA/NRRD/NIfTI with its grid, atomically."""
+    import SimpleITK as sitk
+
+    path = Path(path)
+    img = sitk.GetImageFromArray(np.ascontiguousarray(result.volume))
+    img.SetOrigin(tuple(float(v) for v in result.grid.origin))
+    img.SetSpacing(tuple(float(v) for v in result.grid.spacing))
+    with atomic_path(path) as tmp:
+        sitk.WriteImage(img, str(tmp), compress)
+    return path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m inrjax.compound", description=__doc__.splitlines()[0])
+    ap.add_argument("--sequence", required=True, help="PLUS sequence file (.igs.mha, .seq.mha, .seq.nrrd)")
+    ap.add_argument("--config", required=True, help="PLUS device-set config XML with VolumeReconstruction")
+    ap.add_argument("--out", required=True, help="output volume (.mha, .mhd, .nrrd, .nii, .nii.gz)")
+    ap.add_argument("--image-frame", default=None, help="image coordinate frame (default: config or Image)")
+    ap.add_argument("--reference-frame", default=None, help="reference frame (default: config or Reference)")
+    ap.add_argument(
+        "--extent-rule", choices=("legacy", "current"), default="legacy",
+        help="automatic grid sizing: 'legacy' = the PLUS build of the reference volumes, 'current' = PlusLib source",
+    )
+    ap.add_argument("--compress", action="store_true", help="compress the output volume")
+    ap.add_argument("--accumulation", default=None, help="also write the accumulation buffer here")
+    args = ap.parse_args(argv)
+    try:
+        res = reconstruct(
+            args.sequence, args.config, image_frame=args.image_frame,
+            reference_frame=args.reference_frame, extent_rule=args.extent_rule,
+        )
+    except (plus.SweepError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    write_volume(res, args.out, compress=args.compress)
+    if args.accumulation:
+        write_volume(CompoundedVolume(res.accumulation, res.accumulation, res.grid), args.accumulation)
+    nx, ny, nz = res.grid.shape
+    print(f"wrote {args.out}: {nx}x{ny}x{nz} voxels, spacing {res.grid.spacing} mm, origin {res.grid.origin} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
