@@ -1,0 +1,94 @@
+"""Screened Poisson surface reconstruction (pymeshlab) and the paper's meshing chain (Sec. II-D).
+
+Chain: label point cloud -> per-slice convex-hull boundary -> farthest-point
+thinning to ``k`` points -> outward normals -> screened Poisson -> largest
+component, with a report of whether it is watertight.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymeshlab
+import trimesh
+
+from inrjax.mesh import boundary as boundary_lib
+from inrjax.mesh.fps import fps_numpy
+from inrjax.mesh.normals import outward_normals
+from inrjax.mesh.volume import LabelVolume, MeshingError, finish_mesh
+from inrjax.types import Mesh
+
+
+def screened_poisson(
+    points: np.ndarray, normals: np.ndarray, *, depth: int = 8, pointweight: float = 4.0,
+    samplespernode: float = 1.5, scale: float = 1.5,
+) -> tuple[Mesh, dict]:
+    """Screened Poisson reconstruction of oriented points (Kazhdan & Hoppe 2013, via MeshLab).
+
+    Args:
+      points: ``[N, 3]`` mm. normals: ``[N, 3]`` outward unit normals.
+      depth: octree depth; the finest cell is about ``scale * extent / 2^depth``.
+      pointweight: screening weight (interpolation strength of the points).
+      samplespernode: minimum points per octree node (higher smooths noisy points).
+      scale: ratio of the reconstruction cube to the points' bounding cube; 1.5 leaves room for
+        the caps beyond the first and last slice (1.1 clips them open).
+    Returns:
+      ``(mesh, info)``: largest component, oriented outward; info as
+      :func:`inrjax.mesh.volume.finish_mesh`.
+    """
+    points = np.asarray(points, np.float64)
+    normals = np.asarray(normals, np.float64)
+    if points.ndim != 2 or points.shape[1] != 3 or normals.shape != points.shape:
+        raise MeshingError(f"points/normals: expected two [N, 3], got {list(points.shape)}, {list(normals.shape)}")
+    if len(points) < 10:
+        raise MeshingError(f"points: screened Poisson needs at least 10 points, got {len(points)}")
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points, v_normals_matrix=normals))
+    ms.generate_surface_reconstruction_screened_poisson(
+        depth=depth, pointweight=pointweight, samplespernode=samplespernode, scale=scale, preclean=True,
+        threads=1,  # the test machine has 2 shared cores
+    )
+    m = ms.current_mesh()
+    tm = trimesh.Trimesh(m.vertex_matrix().copy(), m.face_matrix().copy(), process=True)
+    return finish_mesh(tm)
+
+
+def reconstruct_points(
+    points: np.ndarray, slice_ids: np.ndarray, sweep_axis: int, *, k: int = 4000,
+    resample_mm: float | None = 0.5, normal_k: int = 12, depth: int = 8, pointweight: float = 4.0,
+) -> tuple[Mesh, dict]:
+    """The paper's chain from a label point cloud with slice ids.
+
+    Args:
+      points: ``[N, 3]`` label points in world mm. slice_ids: ``[N]`` int slice of each.
+      sweep_axis: world axis the slices are taken across.
+      k: farthest-point count (all boundary points if fewer).
+      resample_mm: perimeter spacing of the hull polygons (None: hull vertices only).
+      normal_k, depth, pointweight: see :func:`outward_normals`, :func:`screened_poisson`.
+    Returns:
+      ``(mesh, info)``; info adds ``n_boundary_points`` and ``n_fps_points``.
+    """
+    b = boundary_lib.hull_boundary(points, slice_ids, sweep_axis, resample_mm)
+    kk = min(k, len(b.points))
+    idx = fps_numpy(b.points, kk)
+    p, s = b.points[idx], b.slice_ids[idx]
+    n = outward_normals(p, s, b, k=normal_k)
+    mesh, info = screened_poisson(p, n, depth=depth, pointweight=pointweight)
+    info.update(n_boundary_points=int(len(b.points)), n_fps_points=int(kk))
+    return mesh, info
+
+
+def reconstruct_paper(
+    volume: LabelVolume, *, level: float = 0.5, subvoxel: bool = True, **kwargs
+) -> tuple[Mesh, dict]:
+    """The paper's meshing from a label-probability volume (Sec. II-D).
+
+    Args:
+      volume: sampled field; slices are taken across ``volume.sweep_axis``.
+      level: label threshold.
+      subvoxel: take each slice's points from its sub-voxel iso-contour (default) instead of
+        the voxel centres above ``level`` (the literal point cloud, biased inward by up to half
+        a voxel).
+      **kwargs: passed to :func:`reconstruct_points`.
+    """
+    pts, ids = (boundary_lib.contour_points if subvoxel else boundary_lib.label_points)(volume, level)
+    return reconstruct_points(pts, ids, volume.sweep_axis, **kwargs)
