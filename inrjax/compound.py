@@ -11,6 +11,7 @@ atomically. Grey levels stay uint8, 0 = never hit.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -47,7 +48,7 @@ def reconstruct(
     W_T_I, ok = plus.transform_chain(seq, img, ref, cfg)
     valid = ok & seq.image_ok
     opts = CompoundingOptions.from_plus(attrs, cfg.hole_filling)
-    opts = CompoundingOptions(**{**opts.__dict__, "extent_rule": extent_rule})
+    opts = dataclasses.replace(opts, extent_rule=extent_rule)
     return compound(seq.frames, W_T_I, valid, opts)
 
 
