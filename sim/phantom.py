@@ -345,7 +345,7 @@ def skin_z(vol: Volunteer, x_mm, y_mm) -> jax.Array:
     return _skin_z(vol.belly, jnp.asarray(x_mm, jnp.float32), jnp.asarray(y_mm, jnp.float32))
 
 
-def classify(vol: Volunteer, p_anatomy, depth_mm) -> jax.Array:
+def classify(vol: Volunteer, p_anatomy, depth_mm, aorta_sd=None) -> jax.Array:
     """Tissue class ``int32 [...]`` from rest anatomy points ``p [..., 3]`` and the depth
     below the (possibly moving or probe-conforming) skin ``depth_mm [...]`` (< 0: outside).
 
@@ -364,7 +364,7 @@ def classify(vol: Volunteer, p_anatomy, depth_mm) -> jax.Array:
     c = jnp.where((c == Tissue.VISCERA) & (gas < 0), Tissue.GAS, c)
     c = jnp.where(ivc_sdf(vol, p) < 0, Tissue.IVC, c)
     c = jnp.where(col < 0, jnp.where(in_body, Tissue.BONE, Tissue.DISC), c)
-    sd = aorta_sdf(vol, p)
+    sd = aorta_sdf(vol, p) if aorta_sd is None else aorta_sd
     c = jnp.where(sd < 0, jnp.where(sd < -vol.wall_mm, Tissue.AORTA_LUMEN, Tissue.AORTA_WALL), c)
     return jnp.where(d < 0, Tissue.OUTSIDE, c).astype(jnp.int32)
 

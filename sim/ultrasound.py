@@ -1,0 +1,270 @@
+"""Convex-probe B-mode simulator: scanlines through the phantom, then scan conversion.
+
+Per frame (probe pose ``patient_T_P``, time ``t_s``):
+  1. Scanlines: ``n_lines`` rays from the fan apex (probe frame ``(0, 0, -r)``) at angles
+     ``phi`` in ``[-theta/2, theta/2]``, ``n_samples`` samples from the transducer face
+     (``rho = r``) to the depth ``d`` (``rho = r + d``). Each sample is mapped to the
+     patient frame, moved back to rest anatomy (``p - anatomy_offset(t)``) and classified
+     (:func:`sim.phantom.classify`); vmapped over scanlines.
+  2. Echo model per sample: diffuse scatter (per-tissue echogenicity x tissue-fixed texture
+     x complex Gaussian speckle from ``key``) plus specular echoes at tissue boundaries
+     (pressure reflection coefficient from acoustic impedances; at the aorta wall scaled by
+     the incidence cosine, read off the along-ray slope of the aorta sdf), all weighted by
+     the two-way transmission: attenuation ``exp(-2 int alpha)`` with per-tissue alpha
+     (dB/cm/MHz) and ``(1 - r^2)`` at each boundary (bone and gas cast shadows).
+  3. Point-spread function (separable Gaussian, axial mm x lateral lines), envelope,
+     time-gain compensation (nominal soft-tissue attenuation), electronic noise floor,
+     log compression to ``[0, 1]`` over ``dynamic_range_db``.
+  4. Scan conversion: each pixel ``(u, v)`` is mapped to probe mm by exactly
+     :func:`inrjax.data.calibration.probe_T_image` of :meth:`UltrasoundConfig.geometry`,
+     then to ``(phi, rho)`` and bilinearly interpolated. Outside the fan the image is 0;
+     inside it is at least :data:`FAN_FLOOR`, so the fan is ``image > 0``.
+The label image (1 = aorta, outer wall included) is evaluated at the 3D pixel centres.
+
+Probe contact: when the probe face is within ``contact_tol_mm`` of the moving skin (or
+pressed into it) the skin conforms to the face: the wall layers are measured from the
+face along each ray, and gel couples any gap. Otherwise the layers are geometric and air
+lies between probe and skin (no echo).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inrjax.data import calibration
+from inrjax.types import ProbeGeometry
+from sim import breathing as br
+from sim import phantom as ph
+from sim.phantom import Tissue
+
+# In-fan minimum of the image, so the fan is recoverable as ``image > 0`` (1/512: below
+# an 8-bit display step).
+FAN_FLOOR = 1.0 / 512.0
+
+#                     OUT   SKIN  FAT   MUS   VISC  WALL  LUMEN IVC   BONE  DISC  GAS
+_ECHO = np.array([0.0, 0.22, 0.03, 0.07, 0.10, 0.45, 0.004, 0.005, 0.6, 0.05, 0.6], np.float32)
+_ATT_DB_CM_MHZ = np.array([0.0, 1.0, 0.6, 1.0, 0.7, 1.0, 0.18, 0.18, 20.0, 1.0, 40.0], np.float32)
+_Z_MRAYL = np.array([1.5, 1.70, 1.38, 1.70, 1.63, 1.75, 1.61, 1.61, 7.8, 1.62, 4.0e-4], np.float32)
+Z_AIR_MRAYL = 4.0e-4
+assert len(_ECHO) == len(_ATT_DB_CM_MHZ) == len(_Z_MRAYL) == ph.NUM_TISSUES
+
+# dB/cm -> nepers/mm for amplitudes: ln(10) / 20 per dB, / 10 per mm.
+_DB_CM_TO_NP_MM = np.log(10.0) / 20.0 / 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class UltrasoundConfig:
+    """B-mode settings; defaults like a 5C1 convex probe (hashable, use as a static arg).
+
+    Attributes:
+      width_px, height_px: scan-converted image size W x H.
+      depth_mm, opening_angle_rad, radius_mm: fan geometry (paper eq. 2).
+      n_lines, n_samples: scanlines and samples per line before scan conversion.
+      freq_mhz: centre frequency (scales attenuation).
+      psf_axial_mm: axial Gaussian PSF sigma, mm; psf_lateral_lines: lateral sigma, lines.
+      specular_gain: specular echo amplitude per unit reflection coefficient.
+      incidence_power: specular falloff ``cos^k`` with the incidence angle (aorta wall).
+      tgc_db_cm_mhz: attenuation the TGC compensates, dB/cm/MHz.
+      gain_db, dynamic_range_db: display gain and log-compression range.
+      noise_floor: electronic noise amplitude after TGC (relative to full scale 1).
+      contact_tol_mm: probe-to-skin gap still counted as contact (gel film), mm.
+    """
+
+    width_px: int = 256
+    height_px: int = 256
+    depth_mm: float = 100.0
+    opening_angle_rad: float = float(np.deg2rad(70.0))
+    radius_mm: float = 50.0
+    n_lines: int = 128
+    n_samples: int = 384
+    freq_mhz: float = 3.5
+    psf_axial_mm: float = 0.4
+    psf_lateral_lines: float = 1.0
+    specular_gain: float = 6.0
+    incidence_power: float = 2.0
+    tgc_db_cm_mhz: float = 0.6
+    gain_db: float = 0.0
+    dynamic_range_db: float = 50.0
+    noise_floor: float = 0.004
+    contact_tol_mm: float = 1.0
+
+    def geometry(self) -> ProbeGeometry:
+        return ProbeGeometry(kind="convex", width_px=self.width_px, height_px=self.height_px,
+                             depth_mm=self.depth_mm, opening_angle_rad=self.opening_angle_rad,
+                             radius_mm=self.radius_mm)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "UltrasoundConfig":
+        return cls(**d)
+
+
+def polar_grid(cfg: UltrasoundConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``(phi [L] rad, rho [S] mm)``: scanline angles and sample radii from the apex."""
+    half = cfg.opening_angle_rad / 2.0
+    return (np.linspace(-half, half, cfg.n_lines),
+            cfg.radius_mm + np.linspace(0.0, cfg.depth_mm, cfg.n_samples))
+
+
+def pixel_points_probe(cfg: UltrasoundConfig) -> np.ndarray:
+    """``[H, W, 3]`` probe-frame mm of every pixel centre, via ``probe_T_image``."""
+    g = cfg.geometry()
+    u, v = np.meshgrid(np.arange(g.width_px), np.arange(g.height_px))
+    return calibration.pixels_to_probe(g, np.stack([u, v], -1))
+
+
+@functools.lru_cache(maxsize=16)
+def _scan_conversion(cfg: UltrasoundConfig):
+    """Bilinear gather tables ``(l0, s0, wl, ws, fan)`` of shape ``[H, W]`` (numpy)."""
+    pts = pixel_points_probe(cfg)
+    x, z = pts[..., 0], pts[..., 2] + cfg.radius_mm  # relative to the apex
+    rho, phi = np.hypot(x, z), np.arctan2(x, z)
+    lf = (phi + cfg.opening_angle_rad / 2.0) / cfg.opening_angle_rad * (cfg.n_lines - 1)
+    sf = (rho - cfg.radius_mm) / cfg.depth_mm * (cfg.n_samples - 1)
+    lf = np.clip(lf, 0.0, cfg.n_lines - 1.0)
+    sf = np.clip(sf, 0.0, cfg.n_samples - 1.0)
+    l0 = np.minimum(np.floor(lf).astype(np.int32), cfg.n_lines - 2)
+    s0 = np.minimum(np.floor(sf).astype(np.int32), cfg.n_samples - 2)
+    fan = calibration.fan_mask(cfg.geometry())
+    return l0, s0, (lf - l0).astype(np.float32), (sf - s0).astype(np.float32), fan
+
+
+def scan_convert(polar: jax.Array, cfg: UltrasoundConfig) -> jax.Array:
+    """``[L, S]`` polar samples -> ``[H, W]`` image on the calibration's pixel grid (0 outside the fan)."""
+    l0, s0, wl, ws, fan = _scan_conversion(cfg)
+    a = polar[l0, s0] * (1 - ws) + polar[l0, s0 + 1] * ws
+    b = polar[l0 + 1, s0] * (1 - ws) + polar[l0 + 1, s0 + 1] * ws
+    return jnp.where(fan, a * (1 - wl) + b * wl, 0.0)
+
+
+def _psf_kernel(cfg: UltrasoundConfig) -> np.ndarray:
+    """``[kl, ks]`` separable Gaussian PSF with unit L2 norm (keeps speckle variance)."""
+    ds = cfg.depth_mm / (cfg.n_samples - 1)
+    sig_s = max(cfg.psf_axial_mm / ds, 0.3)  # 0.3 samples: below that the kernel is a spike
+    sig_l = max(cfg.psf_lateral_lines, 0.3)
+    ks = np.arange(-int(np.ceil(3 * sig_s)), int(np.ceil(3 * sig_s)) + 1)
+    kl = np.arange(-int(np.ceil(3 * sig_l)), int(np.ceil(3 * sig_l)) + 1)
+    k = np.exp(-0.5 * (kl[:, None] / sig_l) ** 2 - 0.5 * (ks[None, :] / sig_s) ** 2)
+    return (k / np.sqrt((k**2).sum())).astype(np.float32)
+
+
+def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundConfig):
+    """Per-sample ``(tissue [L, S] int32, aorta sdf [L, S] mm, texture [L, S])``."""
+    phi, rho = polar_grid(cfg)
+    R, tip = patient_T_P[:3, :3], patient_T_P[:3, 3]
+
+    def line(ph_rad):
+        d = jnp.stack([jnp.sin(ph_rad), 0.0, jnp.cos(ph_rad)])
+        pts_P = jnp.asarray(rho, jnp.float32)[:, None] * d + jnp.array([0.0, 0.0, -cfg.radius_mm])
+        p = pts_P @ R.T + tip
+        d_face = jnp.asarray(rho - cfg.radius_mm, jnp.float32)
+        d_geo = ph.skin_z(vol, p[:, 0], p[:, 1]) + skin_off - p[:, 2]
+        depth = jnp.where(contact, d_face, d_geo)
+        pa = p - anat_off
+        sd = ph.aorta_sdf(vol, pa)
+        return ph.classify(vol, pa, depth, aorta_sd=sd), sd, ph.echo_texture(vol, pa)
+
+    return jax.vmap(line)(jnp.asarray(phi, jnp.float32))
+
+
+def _contact(vol, breath, patient_T_P, t_s, cfg):
+    tip = patient_T_P[:3, 3]
+    skin_now = ph.skin_z(vol, tip[0], tip[1]) + br.skin_offset_mm(breath, t_s)
+    return tip[2] <= skin_now + cfg.contact_tol_mm
+
+
+def simulate_polar(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s, key,
+                   cfg: UltrasoundConfig) -> tuple[jax.Array, jax.Array]:
+    """Log-compressed scanline image ``[L, S]`` in [0, 1] and the tissue classes ``[L, S]``."""
+    patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
+    skin_off = br.skin_offset_mm(breath, t_s)
+    anat_off = br.anatomy_offset_mm(breath, t_s)
+    contact = _contact(vol, breath, patient_T_P, t_s, cfg)
+    c, sd, tex = _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg)
+    ds = cfg.depth_mm / (cfg.n_samples - 1)
+
+    Z = jnp.asarray(_Z_MRAYL)[c]
+    Z = jnp.where(c == Tissue.OUTSIDE, jnp.where(contact, _Z_MRAYL[0], Z_AIR_MRAYL), Z)
+    # Reflection at the boundary entered at sample i (between i-1 and i); none at i = 0.
+    r = (Z[:, 1:] - Z[:, :-1]) / (Z[:, 1:] + Z[:, :-1])
+    r = jnp.concatenate([jnp.zeros_like(r[:, :1]), r], 1)
+    aorta = (c == Tissue.AORTA_WALL) | (c == Tissue.AORTA_LUMEN)
+    at_aorta = aorta | jnp.concatenate([aorta[:, :1], aorta[:, :-1]], 1)
+    dsd = jnp.concatenate([jnp.zeros_like(sd[:, :1]), jnp.diff(sd, axis=1)], 1)
+    cos_inc = jnp.clip(jnp.abs(dsd) / ds, 0.0, 1.0)
+    incidence = jnp.where(at_aorta, cos_inc**cfg.incidence_power, 1.0)
+
+    alpha = jnp.asarray(_ATT_DB_CM_MHZ * _DB_CM_TO_NP_MM)[c] * cfg.freq_mhz  # Np/mm
+    # 1e-6: floor on the boundary transmission (gas: r^2 ~ 1), keeps the log finite.
+    log_t = -2.0 * alpha * ds + jnp.log(jnp.maximum(1.0 - r * r, 1e-6))
+    log_T = jnp.cumsum(log_t, axis=1) - log_t  # exclusive: what lies before sample i
+    T = jnp.exp(log_T)
+
+    k_re, k_im, k_n1, k_n2 = jax.random.split(key, 4)
+    shape = c.shape
+    speckle = (jax.random.normal(k_re, shape) + 1j * jax.random.normal(k_im, shape)) / np.sqrt(2.0)
+    scatter = jnp.asarray(_ECHO)[c] * jnp.maximum(tex, 0.0) * speckle
+    specular = cfg.specular_gain * jnp.abs(r) * incidence
+    field = T * (scatter + specular)
+    kern = jnp.asarray(_psf_kernel(cfg))
+    conv = lambda a: jax.scipy.signal.convolve2d(a, kern, mode="same")  # noqa: E731
+    rf = conv(jnp.real(field)) + 1j * conv(jnp.imag(field))
+
+    depth = jnp.asarray(polar_grid(cfg)[1] - cfg.radius_mm, jnp.float32)
+    tgc = jnp.exp(2.0 * cfg.tgc_db_cm_mhz * _DB_CM_TO_NP_MM * cfg.freq_mhz * depth)
+    noise = cfg.noise_floor * (jax.random.normal(k_n1, shape) + 1j * jax.random.normal(k_n2, shape)) / np.sqrt(2.0)
+    env = jnp.abs(rf * tgc + noise)
+    # 1e-12: keeps log10 finite at zero envelope, far below the display floor.
+    db = 20.0 * jnp.log10(env + 1e-12) + cfg.gain_db
+    return jnp.clip(1.0 + db / cfg.dynamic_range_db, 0.0, 1.0).astype(jnp.float32), c
+
+
+def label_image(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s,
+                cfg: UltrasoundConfig) -> jax.Array:
+    """``[H, W]`` int32 ground-truth label at the pixel centres: 1 = aorta, 0 = else."""
+    patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
+    pts = jnp.asarray(pixel_points_probe(cfg), jnp.float32) @ patient_T_P[:3, :3].T + patient_T_P[:3, 3]
+    sd = ph.aorta_sdf(vol, pts - br.anatomy_offset_mm(breath, t_s))
+    fan = _scan_conversion(cfg)[4]
+    return ((sd < 0) & fan).astype(jnp.int32)
+
+
+def simulate_frame(vol: ph.Volunteer, breath: br.BreathingParams, P_to_patient, t_s, key,
+                   cfg: UltrasoundConfig) -> tuple[jax.Array, jax.Array]:
+    """One B-mode frame and its label.
+
+    Args:
+      vol: the volunteer (rest anatomy).
+      breath: its breathing.
+      P_to_patient: ``[4, 4]`` probe pose ``patient_T_P`` (probe frame of
+        :mod:`inrjax.data.calibration`: z into the body, x along the image columns).
+      t_s: ``[]`` time, s.
+      key: PRNG key for speckle and noise (same key, same bits).
+      cfg: static settings (jit with ``static_argnames="cfg"`` or use :func:`make_simulator`).
+    Returns:
+      ``(image [H, W] float32 in [0, 1], label [H, W] int32)``; pixel ``(u, v)`` lies at
+      ``P_to_patient @ probe_T_image(cfg.geometry()) @ (u, v, 0, 1)``.
+    """
+    polar, _ = simulate_polar(vol, breath, P_to_patient, t_s, key, cfg)
+    fan = _scan_conversion(cfg)[4]
+    image = jnp.where(fan, jnp.maximum(scan_convert(polar, cfg), FAN_FLOOR), 0.0)
+    return image.astype(jnp.float32), label_image(vol, breath, P_to_patient, t_s, cfg)
+
+
+def make_simulator(cfg: UltrasoundConfig):
+    """``jit``-compiled ``(vol, breath, P_to_patient, t_s, key) -> (image, label)``."""
+    return jax.jit(functools.partial(simulate_frame, cfg=cfg))
+
+
+def probe_pose_down(x_mm, y_mm, z_mm, yaw_rad=0.0) -> jax.Array:
+    """``[4, 4]`` ``patient_T_P`` of a probe looking straight down (-z) at ``(x, y, z)``,
+    image plane transverse (columns along +x for ``yaw = 0``, rotated about z by ``yaw``)."""
+    c, s = jnp.cos(yaw_rad), jnp.sin(yaw_rad)
+    # Probe z -> patient -z, probe x -> patient (c, s, 0), probe y = z cross x.
+    R = jnp.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]]).T
+    T = jnp.eye(4).at[:3, :3].set(R).at[:3, 3].set(jnp.stack([x_mm, y_mm, z_mm]))
+    return T.astype(jnp.float32)
