@@ -103,6 +103,11 @@ class Config:
     mesh: MeshConfig = field(default_factory=MeshConfig)
 
 
+# Groups whose YAML files fill a typed schema of this module (others belong to stages
+# that validate their own keys).
+TYPED_GROUPS = ("data", "inr", "train", "sampling", "mesh", "debug", "experiment")
+
+
 def register() -> None:
     """Register the schemas (idempotent)."""
     cs = ConfigStore.instance()

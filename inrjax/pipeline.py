@@ -26,6 +26,7 @@ from inrjax.inr.train import FitState, Hyper, TrainConfig, make_fit
 from inrjax.io import volumes
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
+from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.grid import Grid, sample_field
 from inrjax.types import Mesh, Sweep
 
@@ -128,6 +129,16 @@ def marching_cubes_mesh(fg_prob: np.ndarray, grid: Grid, level: float) -> Mesh:
     return Mesh(vertices=verts + np.asarray(grid.origin_mm), faces=faces[:, ::-1].astype(np.int64))
 
 
+def write_mesh(stem: Path, mesh: Mesh) -> None:
+    """Write ``stem.ply`` and ``stem.stl`` atomically."""
+    from inrjax.io.atomic import atomic_path
+
+    tm = mesh.to_trimesh()
+    for ext in ("ply", "stl"):
+        with atomic_path(stem.with_suffix(f".{ext}")) as tmp:
+            tm.export(tmp, file_type=ext)
+
+
 def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     """Run the main job and write its outputs into ``out_dir``; returns the metrics."""
     out = Path(out_dir)
@@ -163,21 +174,24 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
     intensity, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid,
                                     cfg.sampling.chunk)
-    fg = 1.0 - probs[..., 0]
+    covered = coverage_mask(sweep.W_T_I[sweep.valid], calibration.fan_mask(sweep.geometry), grid)
+    fg = np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32)
+    intensity = np.where(covered, intensity, 0.0).astype(np.float32)
     exts = [e for e, on in ((".nii.gz", cfg.sampling.write_nifti), (".mha", cfg.sampling.write_mha)) if on]
     for ext in exts:
         volumes.write_volume(out / f"intensity{ext}", intensity, grid.origin_mm, grid.spacing_mm)
         volumes.write_volume(out / f"label_prob{ext}", fg, grid.origin_mm, grid.spacing_mm)
+        volumes.write_volume(out / f"coverage{ext}", covered, grid.origin_mm, grid.spacing_mm)
     metrics["grid_shape"] = list(grid.shape)
 
-    mesh = marching_cubes_mesh(fg, grid, cfg.mesh.level)
-    tm = mesh.to_trimesh()
-    from inrjax.io.atomic import atomic_path
-
-    for ext in ("ply", "stl"):
-        with atomic_path(out / f"mesh.{ext}") as tmp:
-            tm.export(tmp, file_type=ext)
-    metrics.update(mesh_vertices=len(mesh.vertices), mesh_faces=len(mesh.faces))
+    try:
+        mesh = marching_cubes_mesh(fg, grid, cfg.mesh.level)
+    except ValueError as e:  # a failed fit should not take a whole multirun grid down
+        log.warning("%s", e)
+        metrics["mesh_error"] = str(e)
+    else:
+        write_mesh(out / "mesh", mesh)
+        metrics.update(mesh_vertices=len(mesh.vertices), mesh_faces=len(mesh.faces))
     if truth.radius_mm is not None:
         r = equivalent_radius_mm(fg, grid)
         metrics.update(radius_true_mm=truth.radius_mm, radius_mean_mm=float(r.mean()),

@@ -5,13 +5,14 @@ data:
   width_px: 24
   height_px: 24
 inr:
-  num_freqs: 2
+  num_freqs: 3
   depth: 2
-  width: 16
+  width: 32
 train:
-  batch_size: 128
-  steps: 20
-  steps_per_chunk: 10
+  batch_size: 512
+  steps: 60
+  steps_per_chunk: 20
+  lr: 5.0e-3
   epochs: 2
 sampling:
   spacing_mm: 3.0

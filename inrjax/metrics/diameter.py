@@ -1,0 +1,165 @@
+"""Aneurysm (AAA) diameter: centreline of a tubular mesh and the maximum diameter in planes
+orthogonal to it, the clinical measure (an oblique cut overstates it by 1/cos of the tilt).
+
+Centreline: start from cross-sections across the principal axis, then iterate:
+smooth the section centroids, resample by arc length, cut the mesh with planes
+orthogonal to the local tangent, and take the centroids of those sections. The
+diameter of a section is its maximum caliper (Feret) width; the aneurysm diameter
+is the maximum over the centreline, away from the ends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
+
+from inrjax.types import Mesh
+
+
+def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = np.eye(3)[int(np.argmin(np.abs(n)))]
+    u = np.cross(n, a)
+    u /= np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+class _Slicer:
+    """Plane sections of a mesh from its unique edges (vectorised, no per-face Python loop)."""
+
+    def __init__(self, tm: trimesh.Trimesh):
+        self.v = np.asarray(tm.vertices, np.float64)
+        self.e = np.asarray(tm.edges_unique, np.int64)
+
+    def points(self, origin: np.ndarray, normal: np.ndarray, r_max: float) -> np.ndarray:
+        """Points ``[P, 3]`` where edges cross the plane, within ``r_max`` mm of ``origin``."""
+        d = (self.v - origin) @ normal
+        # 1e-12 mm: a vertex exactly on the plane counts as just above it (no double hits).
+        d = np.where(d == 0.0, 1e-12, d)
+        d0, d1 = d[self.e[:, 0]], d[self.e[:, 1]]
+        x = d0 * d1 < 0
+        v0, v1 = self.v[self.e[x, 0]], self.v[self.e[x, 1]]
+        f = (d0[x] / (d0[x] - d1[x]))[:, None]
+        p = v0 + f * (v1 - v0)
+        return p[np.linalg.norm(p - origin, axis=1) <= r_max]
+
+
+def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: float = np.inf) -> dict | None:
+    """Cross-section of the mesh by the plane (``origin``, ``normal``), within ``r_max`` of ``origin``.
+
+    Returns:
+      ``None`` if the plane misses; else ``centroid [3]`` (area centroid of the section's
+      convex hull), ``diameter_mm`` (max caliper width of the hull), ``area_mm2`` (hull area),
+      ``contains`` (whether ``origin`` lies inside the hull).
+    """
+    n = normal / np.linalg.norm(normal)
+    pts = slicer.points(origin, n, r_max)
+    if len(pts) < 3:
+        return None
+    u, v = _plane_basis(n)
+    q = np.stack([(pts - origin) @ u, (pts - origin) @ v], -1)
+    try:
+        hull = ConvexHull(q)
+    except QhullError:  # a degenerate sliver of the cut
+        return None
+    poly = q[hull.vertices]
+    x, y = poly[:, 0], poly[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = 0.5 * cross.sum()
+    c2 = np.array([(x + np.roll(x, -1)) @ cross, (y + np.roll(y, -1)) @ cross]) / (6.0 * area)
+    diam = float(np.linalg.norm(poly[:, None] - poly[None], axis=-1).max())
+    inside = bool((hull.equations[:, 2] <= 0).all())  # origin (0, 0) against every hull edge
+    return {"centroid": origin + c2[0] * u + c2[1] * v, "diameter_mm": diam, "area_mm2": float(area),
+            "contains": inside}
+
+
+def _resample(points: np.ndarray, step: float) -> np.ndarray:
+    """Polyline ``points [C, 3]`` resampled every ``step`` mm of arc length (ends kept)."""
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    m = max(2, int(np.round(s[-1] / step)) + 1)
+    t = np.linspace(0.0, s[-1], m)
+    return np.stack([np.interp(t, s, points[:, i]) for i in range(3)], -1)
+
+
+def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: float = 4.0) -> dict:
+    """Centreline of a tubular mesh.
+
+    Args:
+      mesh: closed or open tube, mm.
+      step_mm: spacing of centreline points along the arc, mm.
+      iters: refinement passes with orthogonal sections.
+      smooth_mm: Gaussian smoothing (sigma, mm of arc) of the centroid sequence.
+    Returns:
+      ``points [C, 3]``, ``tangents [C, 3]`` (unit), ``s_mm [C]`` (arc length), and
+      ``sections`` (list of :func:`section` results, None where a plane missed).
+    """
+    tm = mesh.to_trimesh() if isinstance(mesh, Mesh) else mesh
+    if len(tm.faces) == 0:
+        raise ValueError("mesh: has no faces")
+    slicer = _Slicer(tm)
+    v = slicer.v
+    c0 = v.mean(0)
+    axis = np.linalg.eigh(np.cov((v - c0).T))[1][:, -1]
+    proj = (v - c0) @ axis
+    s = np.arange(proj.min() + 0.5 * step_mm, proj.max(), step_mm)
+    secs = [x for x in (section(slicer, c0 + t * axis, axis) for t in s) if x is not None]
+    if len(secs) < 3:
+        raise ValueError("mesh: fewer than 3 cross-sections along its principal axis; not a tube")
+    pts = np.array([x["centroid"] for x in secs])
+    # Orthogonal sections keep the cut points within twice the largest radius seen, so a
+    # curved vessel passing near itself does not join the section.
+    r_max = max(x["diameter_mm"] for x in secs)
+    for _ in range(iters + 1):
+        pts = _resample(pts, step_mm)
+        pts = ndimage.gaussian_filter1d(pts, smooth_mm / step_mm, axis=0, mode="nearest")
+        tang = np.gradient(pts, axis=0)
+        tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+        secs = [section(slicer, p, t, r_max) for p, t in zip(pts, tang)]
+        keep = np.array([x is not None and x["contains"] for x in secs])
+        if keep.sum() < 3:
+            raise ValueError("mesh: the centreline left the tube; is the mesh tubular?")
+        new = pts.copy()
+        new[keep] = [x["centroid"] for x, k in zip(secs, keep) if k]
+        pts = new[keep]
+        tang, secs = tang[keep], [x for x, k in zip(secs, keep) if k]
+        r_max = max(x["diameter_mm"] for x in secs)
+    s_mm = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    return {"points": pts, "tangents": tang, "s_mm": s_mm, "sections": secs}
+
+
+def max_diameter(mesh: Mesh, *, step_mm: float = 1.0, end_margin_mm: float | None = None, **kwargs) -> dict:
+    """Maximum diameter (mm) in planes orthogonal to the centreline: the clinical AAA measure.
+
+    Args:
+      step_mm: centreline spacing, mm.
+      end_margin_mm: ignore sections this close to either end of the centreline (default: the
+        median section radius, where caps and cut ends distort the sections).
+      **kwargs: passed to :func:`centreline`.
+    Returns:
+      ``max_diameter_mm``, ``location_mm [3]`` (centreline point of the maximum), ``s_mm [C]``,
+      ``diameters_mm [C]`` (the profile; NaN inside the end margins), ``centreline [C, 3]``.
+    """
+    cl = centreline(mesh, step_mm=step_mm, **kwargs)
+    d = np.array([x["diameter_mm"] for x in cl["sections"]])
+    s = cl["s_mm"]
+    margin = 0.5 * float(np.median(d)) if end_margin_mm is None else float(end_margin_mm)
+    inner = (s >= margin) & (s <= s[-1] - margin)
+    if not inner.any():
+        raise ValueError(f"mesh: centreline of {s[-1]:.3g} mm is shorter than twice the end margin {margin:.3g} mm")
+    prof = np.where(inner, d, np.nan)
+    i = int(np.nanargmax(prof))
+    return {
+        "max_diameter_mm": float(prof[i]), "location_mm": cl["points"][i], "s_mm": s,
+        "diameters_mm": prof, "centreline": cl["points"],
+    }
+
+
+def diameter_error(mesh: Mesh, true_max_diameter_mm: float, **kwargs) -> dict[str, float]:
+    """Maximum-diameter error of ``mesh`` against the truth (mm), for ``metrics.json``."""
+    got = max_diameter(mesh, **kwargs)["max_diameter_mm"]
+    return {
+        "max_diameter_mm": got, "true_max_diameter_mm": float(true_max_diameter_mm),
+        "diameter_error_mm": got - float(true_max_diameter_mm),
+        "abs_diameter_error_mm": abs(got - float(true_max_diameter_mm)),
+    }

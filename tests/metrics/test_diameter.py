@@ -1,0 +1,52 @@
+"""Aneurysm diameter on analytic bulged tubes: error < 0.5 mm, straight and curved."""
+
+import numpy as np
+
+from inrjax.mesh import LabelVolume, marching_cubes
+from inrjax.metrics import centreline, diameter_error, max_diameter
+from inrjax.metrics.diameter import _Slicer, section
+
+
+def test_straight_bulged_tube(straight_bulged_tube):
+    mesh, truth = straight_bulged_tube
+    r = max_diameter(mesh)
+    assert abs(r["max_diameter_mm"] - truth) < 0.5
+    np.testing.assert_allclose(r["location_mm"], [0.0, 60.0, -45.0], atol=1.0)  # the bulge centre
+    np.testing.assert_allclose(np.nanmin(r["diameters_mm"]), 20.0, atol=0.1)  # the normal aorta
+
+
+def test_curved_bulged_tube_uses_orthogonal_planes(curved_bulged_tube):
+    mesh, truth = curved_bulged_tube
+    err = diameter_error(mesh, truth)
+    assert err["abs_diameter_error_mm"] < 0.5
+    cl = centreline(mesh)
+    # The centreline follows the 70 mm arc.
+    # The centreline follows the 70 mm arc away from the capped ends (one radius).
+    inner = (cl["s_mm"] > 8.0) & (cl["s_mm"] < cl["s_mm"][-1] - 8.0)
+    np.testing.assert_allclose(np.hypot(cl["points"][inner, 0], cl["points"][inner, 1]), 70.0, atol=0.3)
+
+
+def test_oblique_section_overstates_diameter(straight_bulged_tube):
+    # Why orthogonal planes matter: a cut tilted by a from the tube's normal plane is an
+    # ellipse of major axis 2R / cos(a).
+    mesh, _ = straight_bulged_tube
+    sl = _Slicer(mesh.to_trimesh())
+    o = np.array([0.0, 12.0, -45.0])  # R = 10 mm here: the bulge is 48 mm away, 4 widths
+    a = np.deg2rad(30.0)
+    tilted = section(sl, o, np.array([0.0, np.cos(a), np.sin(a)]))
+    straight = section(sl, o, np.array([0.0, 1.0, 0.0]))
+    np.testing.assert_allclose(straight["diameter_mm"], 20.0, atol=0.05)
+    np.testing.assert_allclose(tilted["diameter_mm"], 20.0 / np.cos(a), atol=0.1)
+
+
+def test_diameter_of_marching_cubes_reconstruction():
+    # End to end: analytic label volume of a bulged tube -> marching cubes -> diameter.
+    sp = 0.5
+    x = np.arange(-12, 12 + sp, sp)
+    y = np.arange(0, 60 + sp, sp)
+    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
+    R = 6.0 + 3.0 * np.exp(-0.5 * ((Y - 30.0) / 7.0) ** 2)  # max diameter 18 mm
+    sd = np.hypot(X, Z) - R
+    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
+    mesh, _ = marching_cubes(vol)
+    assert diameter_error(mesh, 18.0)["abs_diameter_error_mm"] < 0.5

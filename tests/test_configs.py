@@ -1,0 +1,62 @@
+"""Every config composes; the Hydra entry point runs single and multirun jobs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from inrjax import config as config_lib
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+config_lib.register()
+
+GROUP_OPTIONS = sorted(
+    (p.parent.name, p.stem) for p in CONFIGS.glob("*/*.yaml") if p.parent.name not in ("hydra",)
+)
+
+
+@pytest.mark.parametrize("group,option", GROUP_OPTIONS)
+def test_every_config_composes(group, option):
+    overrides = [f"{group}={option}"]
+    if group == "data" and option == "npz":
+        overrides.append("data.path=x.npz")
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+        if group in config_lib.TYPED_GROUPS:
+            typed = config_lib.to_typed(cfg)
+            assert typed is not None
+
+
+def test_default_config_is_typed():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        typed = config_lib.to_typed(compose(config_name="config"))
+    assert typed.data.kind == "synthetic" and typed.train.name == "fast"
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        with pytest.raises(Exception):
+            compose(config_name="config", overrides=["train.not_a_field=1"])
+
+
+def _run(args, cwd):
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    return subprocess.run([sys.executable, "-m", "inrjax", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_cli_multirun_debug_tiny(tmp_path):
+    r = _run(["--multirun", "debug=tiny", "seed=0,1", f"hydra.sweep.dir={tmp_path}/mr"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    for job in ("0", "1"):
+        d = tmp_path / "mr" / job
+        m = json.loads((d / "metrics.json").read_text())
+        assert m["frames"] == 12 and m["grid_shape"]
+        for f in ("env.json", "config.json", "mesh.ply", "mesh.stl", "label_prob.nii.gz", "intensity.mha"):
+            assert (d / f).stat().st_size > 0, f
+        assert any((d / "checkpoints").iterdir())
+    seeds = [json.loads((tmp_path / "mr" / j / "config.json").read_text())["seed"] for j in "01"]
+    assert seeds == [0, 1]

@@ -1,0 +1,34 @@
+"""The main job on its default (the analytic tube): the `fast` fit recovers the truth."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import SimpleITK as sitk
+from hydra import compose, initialize_config_dir
+
+from inrjax import config as config_lib
+from inrjax import pipeline
+from inrjax.data.synthetic import TubePhantom
+
+from test_configs import CONFIGS
+
+
+def test_default_job_recovers_tube(tmp_path):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = config_lib.to_typed(compose(config_name="config", overrides=["progress=false"]))
+    metrics = pipeline.run(cfg, tmp_path)
+    # Issue 2, item 9: radius within 0.5 mm from the label field, PSNR >= 25 dB on held-out slices.
+    assert metrics["radius_error_mm"] < 0.5, metrics
+    assert metrics["holdout_psnr_db"] >= 25.0, metrics
+    assert metrics["holdout_dice"] > 0.9, metrics
+    assert json.loads((tmp_path / "metrics.json").read_text())["radius_error_mm"] == metrics["radius_error_mm"]
+
+    # The label volume overlays the world: voxels the field calls aorta lie inside the true tube.
+    img = sitk.ReadImage(str(tmp_path / "label_prob.nii.gz"))
+    arr = sitk.GetArrayFromImage(img)  # [Z, Y, X]
+    zyx = np.argwhere(arr > 0.5)
+    pts = np.array([img.TransformIndexToPhysicalPoint((int(i), int(j), int(k))) for k, j, i in zyx[::50]])
+    sd = TubePhantom().signed_distance(pts)
+    assert np.mean(sd < 1.0) > 0.98
