@@ -24,11 +24,19 @@ def test_radial_part_is_exact_on_sphere(sphere):
     np.testing.assert_allclose(np.einsum("ni,ni->n", L, -v / R), expect, rtol=1e-10)
 
 
-@pytest.mark.parametrize("sub", [0, 1])
-def test_sphere_roughness_matches_analytic_value(sub):
-    # Vertex-transitive sphere meshes (icosahedron, its first subdivision): |L| = l^2 / (2R)
-    # exactly at every vertex (no tangential part), so mean = median = l^2 / (2R), l / (2R) relative.
-    m = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=sub, radius=R))
+def octahedron(R):
+    v = np.concatenate([np.eye(3), -np.eye(3)]) * R
+    f = [[0, 1, 2], [1, 3, 2], [3, 4, 2], [4, 0, 2], [1, 0, 5], [3, 1, 5], [4, 3, 5], [0, 4, 5]]
+    return Mesh(v, np.array(f, np.int64))
+
+
+@pytest.mark.parametrize("kind", ["icosahedron", "octahedron"])
+def test_sphere_roughness_matches_analytic_value(kind):
+    # Vertex-transitive sphere meshes with equal edges: |L| = l^2 / (2R) exactly at every vertex
+    # (no tangential part), so mean = median = l^2 / (2R), and l / (2R) relative
+    # (octahedron: l = sqrt(2) R, |L| = R).
+    m = (Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=0, radius=R)) if kind == "icosahedron"
+         else octahedron(R))
     r = roughness(m)
     le = mean_edge_length(m)
     np.testing.assert_allclose(r["laplacian_mean_mm"], le**2 / (2 * R), rtol=3e-3)
