@@ -7,6 +7,10 @@ defaults:
   - train: fast
   - sampling: default
   - mesh: cubes
+  - breathing: none
+  - qc: "on"
+  - baseline: compounding
+  - metrics: default
   - hydra: default
   - optional debug: null
   - optional experiment: null

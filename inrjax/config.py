@@ -77,11 +77,56 @@ class SamplingConfig:
 
 
 @dataclass
+class BreathingConfig:
+    """Which frames train (paper Sec. II-B).
+
+    mode: ``exhale`` (around local minima of the probe's AP trajectory), ``button``
+    (breath-hold button pressed) or ``none`` (every valid frame).
+    half_window_s: ``exhale``: keep frames within this time of each minimum.
+    stride: keep every ``stride``-th selected frame (paper: 3 for breath-hold sweeps).
+    """
+
+    mode: str = "none"
+    half_window_s: float = 0.3
+    stride: int = 1
+
+
+@dataclass
+class QcConfig:
+    """Segmentation quality check (paper Sec. II-C): largest component + radius moving average."""
+
+    enabled: bool = True
+    max_rel_change: float = 0.25
+    window: int = 5
+
+
+@dataclass
 class MeshConfig:
-    """Surface extraction: ``cubes`` (marching cubes of the label probability) or ``paper``."""
+    """Surface extraction: ``cubes`` (marching cubes of the label probability) or ``paper``
+    (per-slice hull boundary, farthest-point sampling, normals, screened Poisson)."""
 
     method: str = "cubes"
     level: float = 0.5
+    fps_k: int = 4000
+    poisson_depth: int = 8
+
+
+@dataclass
+class BaselineConfig:
+    """Conventional compounding of the same training frames' label masks ("no INR" column)."""
+
+    enabled: bool = True
+    interpolation: str = "LINEAR"
+    compounding: str = "MEAN"
+    fill_holes: bool = True
+
+
+@dataclass
+class MetricsConfig:
+    """Scoring against the ground truth: surface samples, Dice voxel size (mm)."""
+
+    n_samples: int = 20000
+    dice_spacing_mm: float = 1.0
 
 
 @dataclass
@@ -101,22 +146,29 @@ class Config:
     train: TrainSchema = field(default_factory=TrainSchema)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     mesh: MeshConfig = field(default_factory=MeshConfig)
+    breathing: BreathingConfig = field(default_factory=BreathingConfig)
+    qc: QcConfig = field(default_factory=QcConfig)
+    baseline: BaselineConfig = field(default_factory=BaselineConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+
+
+SUBCONFIGS = {"data": DataConfig, "inr": InrConfig, "train": TrainSchema, "sampling": SamplingConfig,
+              "mesh": MeshConfig, "breathing": BreathingConfig, "qc": QcConfig, "baseline": BaselineConfig,
+              "metrics": MetricsConfig}
 
 
 # Groups whose YAML files fill a typed schema of this module (others belong to stages
 # that validate their own keys).
-TYPED_GROUPS = ("data", "inr", "train", "sampling", "mesh", "debug", "experiment")
+TYPED_GROUPS = ("data", "inr", "train", "sampling", "mesh", "breathing", "qc", "baseline", "metrics",
+                "debug", "experiment")
 
 
 def register() -> None:
     """Register the schemas (idempotent)."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
-    cs.store(group="data", name="base_data", node=DataConfig)
-    cs.store(group="inr", name="base_inr", node=InrConfig)
-    cs.store(group="train", name="base_train", node=TrainSchema)
-    cs.store(group="sampling", name="base_sampling", node=SamplingConfig)
-    cs.store(group="mesh", name="base_mesh", node=MeshConfig)
+    for group, node in SUBCONFIGS.items():
+        cs.store(group=group, name=f"base_{group}", node=node)
 
 
 def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
@@ -125,7 +177,7 @@ def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
         cfg = OmegaConf.to_container(cfg, resolve=True)
     cfg = {k: v for k, v in cfg.items() if k != "hydra"}
     kinds = {f.name: f.type for f in dataclasses.fields(Config)}
-    sub = {"data": DataConfig, "inr": InrConfig, "train": TrainSchema, "sampling": SamplingConfig, "mesh": MeshConfig}
+    sub = SUBCONFIGS
     out = {}
     for k, v in cfg.items():
         if k not in kinds:

@@ -39,6 +39,8 @@ class Truth:
 
     radius_mm: float | None = None
     phantom: Any = None
+    sdf: Any = None  # callable: world points [..., 3] mm -> signed distance to the aorta wall, mm
+    max_diameter_mm: float | None = None
 
 
 def load_data(cfg: Config) -> tuple[Sweep, Truth]:
@@ -51,7 +53,8 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
             num_frames=d.num_frames, length_mm=d.length_mm, geometry=geom, phantom=phantom,
             frame_rate_hz=d.frame_rate_hz, breathing_mm=d.breathing_mm, breathing_period_s=d.breathing_period_s,
         )
-        return sweep.validate(), Truth(radius_mm=d.radius_mm, phantom=phantom)
+        return sweep.validate(), Truth(radius_mm=d.radius_mm, phantom=phantom, sdf=phantom.signed_distance,
+                                       max_diameter_mm=2 * d.radius_mm)
     if d.kind == "npz":
         if not d.path:
             raise ValueError("data.path is required for data=npz")
@@ -119,14 +122,98 @@ def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray)
             "holdout_frames": int(mask.sum())}
 
 
-def marching_cubes_mesh(fg_prob: np.ndarray, grid: Grid, level: float) -> Mesh:
-    """Surface ``prob = level`` in world mm (scikit-image marching cubes)."""
-    from skimage import measure
+def select_training_frames(cfg: Config, sweep: Sweep, held: np.ndarray) -> np.ndarray:
+    """``[N]`` bool: valid, in the breathing phase, not held out, every ``stride``-th."""
+    from inrjax.breathing.phase import phase_mask
 
-    if not (fg_prob.min() < level < fg_prob.max()):
-        raise ValueError(f"mesh: the label probability never crosses {level} (no aorta found in the field)")
-    verts, faces, _, _ = measure.marching_cubes(fg_prob, level=level, spacing=grid.spacing_mm)
-    return Mesh(vertices=verts + np.asarray(grid.origin_mm), faces=faces[:, ::-1].astype(np.int64))
+    keep = phase_mask(sweep, cfg.breathing.mode, **(
+        {"half_window_s": cfg.breathing.half_window_s} if cfg.breathing.mode == "exhale" else {}))
+    keep &= ~held
+    if cfg.breathing.stride > 1:
+        idx = np.flatnonzero(keep)
+        keep = np.zeros_like(keep)
+        keep[idx[:: cfg.breathing.stride]] = True
+    if not keep.any():
+        raise ValueError(f"breathing={cfg.breathing.mode}: no frame left to train on")
+    return keep
+
+
+def quality_check(cfg: Config, sweep: Sweep, train_mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    """``(labels [N,H,W], semantic_weight [N], info)`` after the paper's segmentation QC."""
+    if not cfg.qc.enabled:
+        return sweep.labels, np.ones(sweep.num_frames, np.float32), {"qc_flagged": 0}
+    from inrjax.breathing.qc import segmentation_qc
+
+    r = segmentation_qc(sweep.labels, calibration.pixel_spacing_mm(sweep.geometry),
+                        max_rel_change=cfg.qc.max_rel_change, window=cfg.qc.window, slice_mask=train_mask)
+    return r.labels, r.weight, {"qc_flagged": int((r.flagged & train_mask).sum())}
+
+
+def label_volume(prob_xyz: np.ndarray, grid: Grid):
+    from inrjax.mesh.volume import LabelVolume
+
+    return LabelVolume(prob=prob_xyz, origin_mm=np.asarray(grid.origin_mm), spacing_mm=np.asarray(grid.spacing_mm),
+                       sweep_axis=1)
+
+
+def extract_mesh(cfg: Config, prob_xyz: np.ndarray, grid: Grid, method: str | None = None) -> tuple[Mesh, dict]:
+    """Surface of ``prob = level`` by ``mesh.method`` (``cubes`` or ``paper``)."""
+    from inrjax.mesh.cubes import marching_cubes
+    from inrjax.mesh.poisson import reconstruct_paper
+
+    vol = label_volume(prob_xyz, grid)
+    method = method or cfg.mesh.method
+    if method == "cubes":
+        return marching_cubes(vol, level=cfg.mesh.level)
+    if method == "paper":
+        return reconstruct_paper(vol, level=cfg.mesh.level, k=cfg.mesh.fps_k, depth=cfg.mesh.poisson_depth)
+    raise ValueError(f"mesh.method must be 'cubes' or 'paper', got {method!r}")
+
+
+def truth_probability(truth: Truth, grid: Grid, covered: np.ndarray) -> np.ndarray | None:
+    """The true aorta as a sub-voxel 'probability' (0.5 on the wall) inside the imaged region."""
+    if truth.sdf is None:
+        return None
+    centres = grid.voxel_centres(np.arange(grid.num_voxels)).reshape(grid.shape + (3,))
+    sd = truth.sdf(centres)
+    prob = np.clip(0.5 - sd / (2.0 * min(grid.spacing_mm)), 0.0, 1.0)
+    return np.where(covered, prob, 0.0).astype(np.float32)
+
+
+def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_mask: np.ndarray,
+                           grid: Grid) -> np.ndarray:
+    """Baseline: the training frames' aorta masks compounded into ``grid`` -> ``[X, Y, Z]`` in [0, 1]."""
+    from inrjax.baselines import compounding as comp
+
+    opts = comp.CompoundingOptions(
+        output_spacing=tuple(grid.spacing_mm), interpolation=cfg.baseline.interpolation,
+        compounding=cfg.baseline.compounding, fill_holes=cfg.baseline.fill_holes,
+        hole_filling=(comp.HoleFillingElement(kind="GAUSSIAN", size=5, stdev=1.0, min_ratio=0.1),)
+        if cfg.baseline.fill_holes else (), fixed_point=False,
+    )
+    cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=tuple(grid.spacing_mm), shape=tuple(grid.shape))
+    fan = calibration.fan_mask(sweep.geometry)
+    masks = np.where(fan, (labels > 0).astype(np.float32), 0.0)
+    res = comp.compound(masks, sweep.W_T_I, train_mask, opts, cgrid)
+    return np.asarray(res.volume, np.float32).transpose(2, 1, 0)
+
+
+def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth: Truth) -> dict[str, Any]:
+    """Roughness (paper Table I) and, with a truth, ASSD/HD95/Dice/volume change/diameter error."""
+    from inrjax.metrics.diameter import diameter_error
+    from inrjax.metrics.roughness import roughness
+    from inrjax.metrics.surface import accuracy
+
+    out = dict(roughness(mesh, reference=truth_mesh))
+    if truth_mesh is not None:
+        out.update(accuracy(mesh, truth_mesh, n_samples=cfg.metrics.n_samples,
+                            dice_spacing_mm=cfg.metrics.dice_spacing_mm))
+    if truth.max_diameter_mm is not None:
+        try:
+            out.update(diameter_error(mesh, truth.max_diameter_mm))
+        except ValueError as e:
+            out["diameter_error"] = str(e)
+    return {k: v for k, v in out.items() if np.isscalar(v) or isinstance(v, str)}
 
 
 def write_mesh(stem: Path, mesh: Mesh) -> None:
@@ -149,8 +236,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
 
     sweep, truth = load_data(cfg)
     held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
-    train_mask = sweep.valid & ~held
-    data = make_fit_data(sweep, train_mask=train_mask)
+    train_mask = select_training_frames(cfg, sweep, held)
+    labels, semantic_weight, qc_info = quality_check(cfg, sweep, train_mask)
+    train_sweep = sweep.replace(labels=labels)
+    data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
     fit = make_fit(mcfg, tcfg, sweep.num_frames, sweep.image_shape)
     store = None
@@ -166,15 +255,16 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     metrics: dict[str, Any] = {
         "frames": sweep.num_frames, "train_frames": int(train_mask.sum()), "fit_seconds": fit_s,
         "final_loss": history[-1]["loss"] if history else None,
-        "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])),
+        "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
     metrics.update(evaluate_holdout(fit.apply, state, sweep, held))
 
-    lo, hi = bounding_box_mm(sweep.W_T_I[sweep.valid], calibration.fan_mask(sweep.geometry))
+    fan = calibration.fan_mask(sweep.geometry)
+    lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
     intensity, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid,
                                     cfg.sampling.chunk)
-    covered = coverage_mask(sweep.W_T_I[sweep.valid], calibration.fan_mask(sweep.geometry), grid)
+    covered = coverage_mask(sweep.W_T_I[train_mask], fan, grid)
     fg = np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32)
     intensity = np.where(covered, intensity, 0.0).astype(np.float32)
     exts = [e for e, on in ((".nii.gz", cfg.sampling.write_nifti), (".mha", cfg.sampling.write_mha)) if on]
@@ -183,29 +273,59 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         volumes.write_volume(out / f"label_prob{ext}", fg, grid.origin_mm, grid.spacing_mm)
         volumes.write_volume(out / f"coverage{ext}", covered, grid.origin_mm, grid.spacing_mm)
     metrics["grid_shape"] = list(grid.shape)
-
-    try:
-        mesh = marching_cubes_mesh(fg, grid, cfg.mesh.level)
-    except ValueError as e:  # a failed fit should not take a whole multirun grid down
-        log.warning("%s", e)
-        metrics["mesh_error"] = str(e)
-    else:
-        write_mesh(out / "mesh", mesh)
-        metrics.update(mesh_vertices=len(mesh.vertices), mesh_faces=len(mesh.faces))
     if truth.radius_mm is not None:
         r = equivalent_radius_mm(fg, grid)
         metrics.update(radius_true_mm=truth.radius_mm, radius_mean_mm=float(r.mean()),
                        radius_error_mm=float(abs(r.mean() - truth.radius_mm)),
                        radius_max_abs_error_mm=float(np.abs(r - truth.radius_mm).max()))
+
+    truth_mesh = None
+    truth_prob = truth_probability(truth, grid, covered)
+    if truth_prob is not None:
+        truth_mesh, _ = extract_mesh(cfg, truth_prob, grid, method="cubes")
+        write_mesh(out / "truth_mesh", truth_mesh)
+    volumes_by_method = {"inr": fg}
+    if cfg.baseline.enabled:
+        volumes_by_method["compounding"] = compounded_probability(cfg, sweep, labels, train_mask, grid)
+        volumes.write_volume(out / "compounding_label_prob.nii.gz", volumes_by_method["compounding"],
+                             grid.origin_mm, grid.spacing_mm)
+    methods: dict[str, dict[str, Any]] = {}
+    for name, prob in volumes_by_method.items():
+        try:
+            mesh, info = extract_mesh(cfg, prob, grid)
+        except ValueError as e:  # a failed reconstruction should not take a whole multirun grid down
+            log.warning("%s: %s", name, e)
+            methods[name] = {"mesh_error": str(e)}
+            continue
+        write_mesh(out / ("mesh" if name == "inr" else f"mesh_{name}"), mesh)
+        methods[name] = {"watertight": bool(info.get("watertight", False)),
+                         "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth)}
+    metrics["methods"] = methods
     metrics["total_seconds"] = time.perf_counter() - t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
     return metrics
 
 
+SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",
+                "max_diameter_mm", "diameter_error_mm", "watertight")
+
+
 def summary_table(metrics: dict[str, Any]) -> str:
-    """A small aligned text table of the scalar metrics."""
+    """Aligned text: the run's scalars, then one column per method (INR, compounding)."""
+    fmt = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)  # noqa: E731
     rows = [(k, v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
     width = max(len(k) for k, _ in rows)
-    fmt = lambda v: f"{v:.4g}" if isinstance(v, float) else str(v)  # noqa: E731
-    return "\n".join(f"  {k:<{width}}  {fmt(v)}" for k, v in rows)
+    lines = [f"  {k:<{width}}  {fmt(v)}" for k, v in rows]
+    methods = metrics.get("methods", {})
+    if methods:
+        names = list(methods)
+        lines.append("")
+        lines.append(f"  {'metric':<22}" + "".join(f"{n:>14}" for n in names))
+        for k in SUMMARY_KEYS:
+            if any(k in methods[n] for n in names):
+                lines.append(f"  {k:<22}" + "".join(f"{fmt(methods[n].get(k, '-')):>14}" for n in names))
+        for n in names:
+            if "mesh_error" in methods[n]:
+                lines.append(f"  {n}: {methods[n]['mesh_error']}")
+    return "\n".join(lines)

@@ -26,50 +26,79 @@ def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Slicer:
-    """Plane sections of a mesh from its unique edges (vectorised, no per-face Python loop)."""
+    """Plane sections of a mesh from its unique edges (vectorised, no per-face Python loop).
+
+    A plane may cut the mesh in several loops (the vessel, a cap, a false-positive blob);
+    the loops are told apart as connected components of the cut: crossing edges are the
+    nodes and each crossed face joins its two crossing edges.
+    """
 
     def __init__(self, tm: trimesh.Trimesh):
         self.v = np.asarray(tm.vertices, np.float64)
         self.e = np.asarray(tm.edges_unique, np.int64)
+        self.face_edges = np.asarray(tm.faces_unique_edges, np.int64)  # [F, 3] into edges_unique
 
-    def points(self, origin: np.ndarray, normal: np.ndarray, r_max: float) -> np.ndarray:
-        """Points ``[P, 3]`` where edges cross the plane, within ``r_max`` mm of ``origin``."""
+    def loops(self, origin: np.ndarray, normal: np.ndarray, r_max: float) -> list[np.ndarray]:
+        """Cut points ``[P_k, 3]`` of each loop with a point within ``r_max`` mm of ``origin``."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
         d = (self.v - origin) @ normal
         # 1e-12 mm: a vertex exactly on the plane counts as just above it (no double hits).
         d = np.where(d == 0.0, 1e-12, d)
         d0, d1 = d[self.e[:, 0]], d[self.e[:, 1]]
         x = d0 * d1 < 0
+        if x.sum() < 3:
+            return []
+        node = -np.ones(len(self.e), np.int64)
+        node[x] = np.arange(x.sum())
         v0, v1 = self.v[self.e[x, 0]], self.v[self.e[x, 1]]
         f = (d0[x] / (d0[x] - d1[x]))[:, None]
         p = v0 + f * (v1 - v0)
-        return p[np.linalg.norm(p - origin, axis=1) <= r_max]
+        fe = node[self.face_edges]  # [F, 3], -1 where the edge does not cross
+        crossed = (fe >= 0).sum(1) == 2
+        pairs = np.sort(fe[crossed], axis=1)[:, 1:]  # the two crossing edges of each crossed face
+        n = len(p)
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        _, comp = connected_components(graph, directed=False)
+        near = np.linalg.norm(p - origin, axis=1) <= r_max
+        return [p[comp == c] for c in np.unique(comp[near])]
 
 
 def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: float = np.inf) -> dict | None:
-    """Cross-section of the mesh by the plane (``origin``, ``normal``), within ``r_max`` of ``origin``.
+    """Cross-section of the mesh by the plane (``origin``, ``normal``): the loop around ``origin``.
+
+    Of the loops the plane cuts (within ``r_max`` of ``origin``), the one whose convex hull
+    contains ``origin`` is taken, else the nearest one.
 
     Returns:
-      ``None`` if the plane misses; else ``centroid [3]`` (area centroid of the section's
+      ``None`` if the plane misses; else ``centroid [3]`` (area centroid of the loop's
       convex hull), ``diameter_mm`` (max caliper width of the hull), ``area_mm2`` (hull area),
       ``contains`` (whether ``origin`` lies inside the hull).
     """
     n = normal / np.linalg.norm(normal)
-    pts = slicer.points(origin, n, r_max)
-    if len(pts) < 3:
-        return None
     u, v = _plane_basis(n)
-    q = np.stack([(pts - origin) @ u, (pts - origin) @ v], -1)
-    try:
-        hull = ConvexHull(q)
-    except QhullError:  # a degenerate sliver of the cut
+    best = None
+    for pts in slicer.loops(origin, n, r_max):
+        if len(pts) < 3:
+            continue
+        q = np.stack([(pts - origin) @ u, (pts - origin) @ v], -1)
+        try:
+            hull = ConvexHull(q)
+        except QhullError:  # a degenerate sliver of the cut
+            continue
+        inside = bool((hull.equations[:, 2] <= 0).all())  # origin (0, 0) against every hull edge
+        dist = 0.0 if inside else float(np.linalg.norm(q, axis=1).min())
+        if best is None or dist < best[0]:
+            best = (dist, q[hull.vertices], inside)
+    if best is None:
         return None
-    poly = q[hull.vertices]
+    _, poly, inside = best
     x, y = poly[:, 0], poly[:, 1]
     cross = x * np.roll(y, -1) - np.roll(x, -1) * y
     area = 0.5 * cross.sum()
     c2 = np.array([(x + np.roll(x, -1)) @ cross, (y + np.roll(y, -1)) @ cross]) / (6.0 * area)
     diam = float(np.linalg.norm(poly[:, None] - poly[None], axis=-1).max())
-    inside = bool((hull.equations[:, 2] <= 0).all())  # origin (0, 0) against every hull edge
     return {"centroid": origin + c2[0] * u + c2[1] * v, "diameter_mm": diam, "area_mm2": float(area),
             "contains": inside}
 
@@ -116,11 +145,22 @@ def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: floa
         tang = np.gradient(pts, axis=0)
         tang /= np.linalg.norm(tang, axis=1, keepdims=True)
         secs = [section(slicer, p, t, r_max) for p, t in zip(pts, tang)]
-        keep = np.array([x is not None and x["contains"] for x in secs])
+        # A true orthogonal section's centroid lies near the centreline point; one that jumped
+        # further than a radius came from a plane tilted along the vessel (near a cut end).
+        keep = np.array([x is not None and x["contains"] and np.linalg.norm(x["centroid"] - p) < 0.5 * r_max
+                         for x, p in zip(secs, pts)])
         if keep.sum() < 3:
             raise ValueError("mesh: the centreline left the tube; is the mesh tubular?")
         new = pts.copy()
         new[keep] = [x["centroid"] for x, k in zip(secs, keep) if k]
+        # The centreline advances along the vessel's principal axis: drop points that turn
+        # back (a hook forms where sections start to cut an end cap).
+        proj, last = (new - c0) @ axis, -np.inf
+        for i in np.flatnonzero(keep):
+            if proj[i] <= last + 0.25 * step_mm:
+                keep[i] = False
+            else:
+                last = proj[i]
         pts = new[keep]
         tang, secs = tang[keep], [x for x, k in zip(secs, keep) if k]
         r_max = max(x["diameter_mm"] for x in secs)

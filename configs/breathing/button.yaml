@@ -1,0 +1,3 @@
+# Breath-hold sweeps: frames recorded while the button is held; every third trains (paper).
+mode: button
+stride: 3

@@ -1,0 +1,3 @@
+# Every valid frame trains the INR (no breathing compensation).
+mode: none
+stride: 1

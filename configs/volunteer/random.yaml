@@ -1,0 +1,7 @@
+# A volunteer drawn from the default ranges of sim.phantom.VolunteerConfig and
+# sim.breathing.BreathingConfig; pick another with volunteer.seed=N. Add keys under
+# anatomy / breathing to narrow a range ([lo, hi]) or fix a value.
+name: random
+seed: 0
+anatomy: {}
+breathing: {}

@@ -1,0 +1,133 @@
+"""Phantom: sdf vs ground-truth mesh, tissue classes, presets, determinism, vmap."""
+
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import trimesh
+
+from sim import phantom as ph
+from sim.phantom import Tissue
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+# Jitted once: eager op-by-op dispatch of these small graphs costs more than compiling.
+sample = jax.jit(ph.sample_volunteer, static_argnums=1)
+tissue_at = jax.jit(ph.tissue_at)
+aorta_sdf = jax.jit(ph.aorta_sdf)
+
+
+@pytest.fixture(scope="module")
+def v1():
+    return ph.v1().build()[0]
+
+
+@pytest.fixture(scope="module")
+def mesh(v1):
+    return ph.ground_truth_mesh(v1, spacing_mm=1.0)
+
+
+def test_mesh_watertight_and_on_zero_set(v1, mesh):
+    tm = mesh.to_trimesh()
+    assert tm.is_watertight
+    assert tm.volume > 0  # faces outward
+    pts, _ = trimesh.sample.sample_surface(tm, 3000, seed=0)
+    sd = np.asarray(aorta_sdf(v1, pts))
+    assert np.abs(sd).max() < 0.2
+
+
+def test_true_max_diameter_matches_preset_and_mesh(v1, mesh):
+    d = float(ph.true_max_diameter_mm(v1))
+    assert d == pytest.approx(50.0, abs=0.05)  # v1: 50 mm AAA
+    y_an = float(v1.aneurysm[0])
+    sl = mesh.vertices[np.abs(mesh.vertices[:, 1] - y_an) < 1.5]
+    assert np.ptp(sl[:, 0]) == pytest.approx(d, abs=1.0)  # lateral width at the aneurysm peak
+
+
+def test_tissue_classes_at_known_points(v1):
+    nodes = np.asarray(v1.aorta_nodes)
+    assert np.all(np.asarray(tissue_at(v1, nodes)) == Tissue.AORTA_LUMEN)
+    # Just inside the outer wall, on the anterior side.
+    wall = nodes[5] + np.array([0.0, 0.0, float(v1.aorta_radius[5]) - 0.5 * float(v1.wall_mm)])
+    assert int(tissue_at(v1, wall)) == Tissue.AORTA_WALL
+    x, y = 30.0, 20.0
+    z = float(ph.skin_z(v1, x, y))
+    assert int(tissue_at(v1, [x, y, z + 1.0])) == Tissue.OUTSIDE
+    assert int(tissue_at(v1, [x, y, z - 0.5])) == Tissue.SKIN
+    assert int(tissue_at(v1, [x, y, z - float(v1.layers[0]) - 2.0])) == Tissue.FAT
+    # Vertebral body centre: 1 semi-axis behind the anterior surface at a body's mid-height.
+    yb = float(ph.vertebra_centres_y(v1)[4])
+    zb = float(ph._spine_front_z(v1.spine, v1.belly, yb)) - float(v1.spine[5])
+    assert int(tissue_at(v1, [0.0, yb, zb])) == Tissue.BONE
+    yd = yb + 0.5 * float(v1.spine[6])  # half a period on: the disc
+    zd = float(ph._spine_front_z(v1.spine, v1.belly, yd)) - float(v1.spine[5])
+    assert int(tissue_at(v1, [0.0, yd, zd])) == Tissue.DISC
+    # IVC: to the patient's right (-x) of the aorta.
+    ivc = v1.ivc
+    zi = float(ph._spine_front_z(v1.spine, v1.belly, 0.0)) + float(ivc[3]) + float(ivc[1])
+    assert float(ivc[0]) < float(nodes[:, 0].min())
+    assert int(tissue_at(v1, [float(ivc[0]), 0.0, zi])) == Tissue.IVC
+
+
+def test_skin_near_zero_and_body_below(v1):
+    assert float(ph.skin_z(v1, 0.0, 0.0)) == pytest.approx(0.0, abs=1e-6)
+    assert float(ph.skin_z(v1, 80.0, 40.0)) < 0.0
+    assert np.all(np.asarray(v1.aorta_nodes)[:, 2] < -30.0)
+
+
+def test_start_end_and_centreline(v1):
+    start, end = ph.aorta_start_end(v1)
+    assert float(start[1]) > float(end[1])  # cranial (head = +y) first
+    c = np.asarray(ph.aorta_centreline(v1, 50))
+    np.testing.assert_allclose(c[0], start, atol=1e-4)
+    np.testing.assert_allclose(c[-1], end, atol=1e-3)
+    step = np.linalg.norm(np.diff(c, axis=0), axis=1)
+    assert np.ptp(step) < 0.05 * step.mean() + 1e-3  # equal arc-length spacing
+    assert np.all(np.asarray(aorta_sdf(v1, c)) < 0)
+
+
+def test_same_seed_same_bits_and_seeds_differ():
+    cfg = ph.VolunteerConfig()
+    f = sample
+    a = f(jax.random.PRNGKey(7), cfg)
+    b = f(jax.random.PRNGKey(7), cfg)
+    c = f(jax.random.PRNGKey(8), cfg)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert not np.array_equal(np.asarray(a.aorta_nodes), np.asarray(c.aorta_nodes))
+
+
+def test_vmap_over_4_volunteers_equals_4_calls():
+    cfg = ph.VolunteerConfig(n_nodes=24)
+    keys = jax.random.split(jax.random.PRNGKey(3), 4)
+    vols = jax.jit(jax.vmap(ph.sample_volunteer, in_axes=(0, None)), static_argnums=1)(keys, cfg)
+    pts = jax.random.uniform(jax.random.PRNGKey(0), (4, 200, 3), minval=-90.0, maxval=60.0)
+    sd = jax.jit(jax.vmap(ph.aorta_sdf))(vols, pts)
+    tis = jax.jit(jax.vmap(ph.tissue_at))(vols, pts)
+    for i in range(4):
+        vi = sample(keys[i], cfg)
+        np.testing.assert_allclose(np.asarray(vols.aorta_nodes[i]), np.asarray(vi.aorta_nodes), rtol=1e-6, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(sd[i]), np.asarray(aorta_sdf(vi, pts[i])), atol=1e-4)
+        np.testing.assert_array_equal(np.asarray(tis[i]), np.asarray(tissue_at(vi, pts[i])))
+
+
+def test_presets_differ_have_aneurysms_and_match_yaml():
+    p1, p2 = ph.v1(), ph.v2()
+    (a, ba), (b, bb) = p1.build(), p2.build()
+    assert float(ph.true_max_diameter_mm(a)) > 30 and float(ph.true_max_diameter_mm(b)) > 30
+    assert float(ph.true_max_diameter_mm(a)) != pytest.approx(float(ph.true_max_diameter_mm(b)), abs=1.0)
+    assert float(ba.period_s) != pytest.approx(float(bb.period_s))
+    for p in (p1, p2):
+        assert ph.load_preset(REPO / "configs" / "volunteer" / f"{p.name}.yaml") == p
+    r = ph.load_preset(REPO / "configs" / "volunteer" / "random.yaml")
+    assert r.anatomy == ph.VolunteerConfig() and r.name == "random"
+
+
+def test_no_bifurcation_and_no_aneurysm_switches():
+    cfg = ph.VolunteerConfig(n_nodes=24, bifurcation=False, aneurysm_prob=0.0, aorta_radius_mm=(10.0, 10.0),
+                             aorta_taper=(1.0, 1.0))
+    v = sample(jax.random.PRNGKey(0), cfg)
+    assert float(ph.true_max_diameter_mm(v)) == pytest.approx(20.0, abs=1e-4)
+    il_end = v.iliac_nodes[:, -1]
+    assert np.all(np.asarray(aorta_sdf(v, il_end)) > 0)  # iliacs switched off
