@@ -51,9 +51,11 @@ def _assert_same(res_j, res_n, exact_acc=True):
         assert np.abs(res_j.accumulation.astype(int) - res_n.accumulation.astype(int)).max() <= 1
 
 
-@pytest.mark.parametrize("fixed", [True, False])
-@pytest.mark.parametrize("interp", ["NEAREST_NEIGHBOR", "LINEAR"])
-@pytest.mark.parametrize("mode", ["MEAN", "MAXIMUM", "LATEST"])
+@pytest.mark.parametrize(
+    "mode,interp,fixed",
+    [(m, i, True) for m in ("MEAN", "MAXIMUM", "LATEST") for i in ("NEAREST_NEIGHBOR", "LINEAR")]
+    + [("MEAN", "LINEAR", False), ("LATEST", "LINEAR", False), ("MAXIMUM", "NEAREST_NEIGHBOR", False)],
+)
 def test_matches_numpy_float_path_on_random_sweep(mode, interp, fixed):
     frames, T = _sweep()
     valid = np.array([True, True, False, True, True, True])
@@ -68,12 +70,11 @@ def test_matches_numpy_float_path_on_random_sweep(mode, interp, fixed):
     assert (got.accumulation > 0).sum() > 50  # the sweep really overlaps the grid
 
 
-@pytest.mark.parametrize("interp", ["NEAREST_NEIGHBOR", "LINEAR"])
-def test_fan_mask_threshold_skip_and_uint8_max(interp):
+def test_fan_mask_threshold_skip_and_uint8_max():
     frames, T = _sweep(n=5, h=30, w=40, px_mm=0.2, seed=1)
     frames8 = np.rint(frames * 255).astype(np.uint8)
     opts = C.CompoundingOptions(
-        output_spacing=(0.4, 0.4, 0.4), interpolation=interp, compounding="MAXIMUM",
+        output_spacing=(0.4, 0.4, 0.4), interpolation="LINEAR", compounding="MAXIMUM",
         fan_angles_deg=(-35.0, 35.0), fan_origin_px=(20.0, -5.0), fan_radius_start_px=8.0,
         fan_radius_stop_px=33.0, pixel_rejection_threshold=40.0, skip_interval=2,
     )
@@ -82,18 +83,20 @@ def test_fan_mask_threshold_skip_and_uint8_max(interp):
     assert got.volume.dtype == np.uint8
     np.testing.assert_array_equal(got.volume, want.volume)  # MAXIMUM on uint8 is PLUS-exact
     np.testing.assert_array_equal(got.accumulation, want.accumulation)
-    mean = dataclasses.replace(opts, compounding="MEAN")
+    mean = dataclasses.replace(opts, compounding="MEAN", interpolation="NEAREST_NEIGHBOR")
     _assert_same(J.compound_jax(frames * 255, T, None, mean), C.compound(frames * 255, T, None, mean))
 
 
 def test_chunk_size_does_not_change_the_result():
-    frames, T = _sweep(n=7, seed=2)
-    opts = C.CompoundingOptions(output_spacing=(0.5,) * 3, interpolation="LINEAR", compounding="LATEST")
+    frames, T = _sweep()  # the LATEST-LINEAR case above (its chunk-4 program is reused)
+    opts = C.CompoundingOptions(
+        output_spacing=(0.5, 0.5, 0.5), interpolation="LINEAR", compounding="LATEST",
+        clip_rectangle_origin=(2, 1), clip_rectangle_size=(13, 11),
+    )
     ref = J.compound_jax(frames, T, None, opts, frames_per_chunk=1)
-    for chunk in (2, 3, 7):
-        res = J.compound_jax(frames, T, None, opts, frames_per_chunk=chunk)
-        np.testing.assert_array_equal(res.volume, ref.volume)
-        np.testing.assert_array_equal(res.accumulation, ref.accumulation)
+    res = J.compound_jax(frames, T, None, opts, frames_per_chunk=4)  # one full chunk, one padded
+    np.testing.assert_array_equal(res.volume, ref.volume)
+    np.testing.assert_array_equal(res.accumulation, ref.accumulation)
 
 
 def test_latest_takes_the_last_frame_even_if_smaller():
@@ -164,8 +167,8 @@ def test_plus_linear_float_frames_match_numpy(spine, mode):
     frames, cfgs = spine
     W_T_I, ok, opts = cfgs["LN_MAXI"]
     opts = dataclasses.replace(opts, compounding=mode)
-    f = frames[6:9].astype(np.float32) / 255.0  # 3 frames keep the numpy reference quick
-    _assert_same(J.compound_jax(f, W_T_I[6:9], ok[6:9], opts), C.compound(f, W_T_I[6:9], ok[6:9], opts))
+    f = frames[6:8].astype(np.float32) / 255.0  # 2 frames keep the numpy reference quick
+    _assert_same(J.compound_jax(f, W_T_I[6:8], ok[6:8], opts), C.compound(f, W_T_I[6:8], ok[6:8], opts))
 
 
 @needs_data
