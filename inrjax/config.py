@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
@@ -150,6 +150,9 @@ class Config:
     qc: QcConfig = field(default_factory=QcConfig)
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    # Simulator groups: free-form here, validated by sim/ (which owns their schema).
+    volunteer: Optional[Dict[str, Any]] = None
+    sim: Optional[Dict[str, Any]] = None
 
 
 SUBCONFIGS = {"data": DataConfig, "inr": InrConfig, "train": TrainSchema, "sampling": SamplingConfig,

@@ -59,7 +59,13 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
         if not d.path:
             raise ValueError("data.path is required for data=npz")
         return load_sweep(d.path), Truth()
-    raise ValueError(f"data.kind={d.kind!r} is not one of: synthetic, npz")
+    if d.kind == "plus":
+        from inrjax.data.plus import read_plus_sweep
+
+        if not d.path:
+            raise ValueError("data.path (a PLUS .igs.mha/.seq.mha/.seq.nrrd) is required for data=plus")
+        return read_plus_sweep(d.path, d.plus_config), Truth()
+    raise ValueError(f"data.kind={d.kind!r} is not one of: synthetic, npz, plus")
 
 
 def model_config(cfg: Config, num_classes: int) -> ModelConfig:
@@ -140,6 +146,8 @@ def select_training_frames(cfg: Config, sweep: Sweep, held: np.ndarray) -> np.nd
 
 def quality_check(cfg: Config, sweep: Sweep, train_mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
     """``(labels [N,H,W], semantic_weight [N], info)`` after the paper's segmentation QC."""
+    if not sweep.labels.any():  # e.g. a PLUS sweep: intensity only, no label loss at all
+        return sweep.labels, np.zeros(sweep.num_frames, np.float32), {"qc_flagged": 0, "labels": False}
     if not cfg.qc.enabled:
         return sweep.labels, np.ones(sweep.num_frames, np.float32), {"qc_flagged": 0}
     from inrjax.breathing.qc import segmentation_qc

@@ -23,7 +23,9 @@ GROUP_OPTIONS = sorted(
 
 @pytest.mark.parametrize("group,option", GROUP_OPTIONS)
 def test_every_config_composes(group, option):
-    overrides = [f"{group}={option}"]
+    in_defaults = f"- {group}:" in (CONFIGS / "config.yaml").read_text() or f"- optional {group}:" in (
+        CONFIGS / "config.yaml").read_text()
+    overrides = [f"{group}={option}" if in_defaults else f"+{group}={option}"]
     if group == "data" and option == "npz":
         overrides.append("data.path=x.npz")
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
