@@ -104,38 +104,57 @@ class BreathingParams:
     nominal_amplitude_mm: jax.Array
 
 
-def _uniform(key: jax.Array, rng: Range, shape=()) -> jax.Array:
-    return jax.random.uniform(key, shape, jnp.float32, rng[0], rng[1])
+_SHAPE_FIELDS = ("n_cycles", "mode", "n_free_breaths")
 
 
 def sample_breathing(key: jax.Array, cfg: BreathingConfig) -> BreathingParams:
-    """Draw a breathing pattern. Pure; jit/vmap over ``key`` (``cfg`` static)."""
-    k = jax.random.split(key, 10)
+    """Draw a breathing pattern. Pure; jit/vmap over ``key``.
+
+    Only ``n_cycles``, ``mode`` and ``n_free_breaths`` are static; the ranges enter the
+    compiled program as arrays (configs of equal shape share one compilation).
+    """
+    if cfg.mode not in ("free", "breath_hold"):
+        raise ValueError(f"breathing mode must be 'free' or 'breath_hold', got {cfg.mode!r}")
+    shape = tuple(getattr(cfg, f) for f in _SHAPE_FIELDS)
+    knobs = {f.name: jnp.asarray(getattr(cfg, f.name), jnp.float32)
+             for f in dataclasses.fields(cfg) if f.name not in _SHAPE_FIELDS}
+    return _sample_jit(key, knobs, shape)
+
+
+def _sample(key: jax.Array, knobs: dict, shape: tuple) -> BreathingParams:
+    import types
+
+    cfg = types.SimpleNamespace(**knobs, **dict(zip(_SHAPE_FIELDS, shape)))
     K = cfg.n_cycles
-    tau = _uniform(k[0], cfg.period_s)
-    b = _uniform(k[1], cfg.amplitude_mm)
+    k_u, k_n = jax.random.split(key)
+    # Two PRNG draws in all (each draw is a separate kernel to compile).
+    u = jax.random.uniform(k_u, (6 + K,))
+    eps = jax.random.normal(k_n, (2, K))
+    span = lambda rng, x: rng[0] + (rng[1] - rng[0]) * x  # noqa: E731
+    tau = span(cfg.period_s, u[0])
+    b = span(cfg.amplitude_mm, u[1])
     # Clip the cycle factors: periods stay positive and within +-50 % of nominal,
     # amplitudes within 20 % .. 200 %, as seen in free-breathing traces.
-    f_tau = jnp.clip(1.0 + cfg.period_cv * jax.random.normal(k[2], (K,)), 0.5, 1.5)
-    f_b = jnp.clip(1.0 + cfg.amplitude_cv * jax.random.normal(k[3], (K,)), 0.2, 2.0)
+    f_tau = jnp.clip(1.0 + cfg.period_cv * eps[0], 0.5, 1.5)
+    f_b = jnp.clip(1.0 + cfg.amplitude_cv * eps[1], 0.2, 2.0)
     dur = tau * f_tau
     amp = b * f_b
     if cfg.mode == "breath_hold":
         hold = (jnp.arange(K) % (cfg.n_free_breaths + 1)) == 0
-        hold_dur = _uniform(k[4], cfg.hold_s, (K,))
-        dur = jnp.where(hold, hold_dur, dur)
+        dur = jnp.where(hold, span(cfg.hold_s, u[6:]), dur)
         amp = jnp.where(hold, 0.0, amp)
-    elif cfg.mode == "free":
-        hold = jnp.zeros((K,), bool)
     else:
-        raise ValueError(f"breathing mode must be 'free' or 'breath_hold', got {cfg.mode!r}")
-    t0 = -_uniform(k[5], cfg.phase) * dur[0]
+        hold = jnp.zeros((K,), bool)
+    t0 = -span(cfg.phase, u[2]) * dur[0]
     starts = t0 + jnp.concatenate([jnp.zeros((1,)), jnp.cumsum(dur)])
     return BreathingParams(
         starts_s=starts.astype(jnp.float32), amplitude_mm=amp.astype(jnp.float32), hold=hold,
-        n_exp=_uniform(k[6], cfg.n_exp), ap_fraction=_uniform(k[7], cfg.ap_fraction),
-        cc_per_ap=_uniform(k[8], cfg.cc_per_ap), period_s=tau, nominal_amplitude_mm=b,
+        n_exp=span(cfg.n_exp, u[3]), ap_fraction=span(cfg.ap_fraction, u[4]),
+        cc_per_ap=span(cfg.cc_per_ap, u[5]), period_s=tau, nominal_amplitude_mm=b,
     )
+
+
+_sample_jit = jax.jit(_sample, static_argnums=2)
 
 
 def _entry(params: BreathingParams, t_s):

@@ -165,10 +165,6 @@ class Volunteer:
 # ----------------------------------------------------------------------------- sampling
 
 
-def _u(key, rng: Range, shape=()):
-    return jax.random.uniform(key, shape, jnp.float32, rng[0], rng[1])
-
-
 def _skin_z(belly, x, y):
     return -belly[0] * x**2 - belly[1] * (y - belly[2]) ** 2
 
@@ -180,25 +176,52 @@ def _spine_front_z(spine, belly, y):
     return _skin_z(belly, x_s, y) - depth + bulge
 
 
+_SHAPE_FIELDS = ("n_nodes", "n_iliac_nodes", "bifurcation", "n_gas", "n_texture")
+
+
 def sample_volunteer(key: jax.Array, cfg: VolunteerConfig) -> Volunteer:
-    """Draw a volunteer. Pure; ``jit``/``vmap`` over ``key`` with ``cfg`` static."""
-    k = iter(jax.random.split(key, 48))
-    N, M = cfg.n_nodes, cfg.n_iliac_nodes
-    L = _u(next(k), cfg.aorta_length_mm)
-    r0 = _u(next(k), cfg.aorta_radius_mm)
-    taper = _u(next(k), cfg.aorta_taper)
-    ax = _u(next(k), cfg.aorta_x_mm)
-    sway = _u(next(k), cfg.sway_mm)
-    lam = _u(next(k), cfg.sway_wavelength_mm)
-    sway_phase = _u(next(k), (0.0, 2 * np.pi))
-    wall = _u(next(k), cfg.wall_mm)
-    has_an = jax.random.bernoulli(next(k), cfg.aneurysm_prob)
-    an_d = _u(next(k), cfg.aneurysm_max_diameter_mm)
-    an_len = _u(next(k), cfg.aneurysm_length_mm)
-    an_frac = _u(next(k), cfg.aneurysm_centre_frac)
-    layers = jnp.stack([_u(next(k), cfg.skin_mm), _u(next(k), cfg.fat_mm), _u(next(k), cfg.muscle_mm)])
-    belly = jnp.stack([_u(next(k), cfg.belly_curv_x), _u(next(k), cfg.belly_curv_y), jnp.float32(0.0)])
-    gap = _u(next(k), cfg.aorta_gap_mm)
+    """Draw a volunteer. Pure; ``jit``/``vmap`` over ``key``.
+
+    Only the shape fields of ``cfg`` are static: its ranges and probabilities enter the
+    compiled program as arrays, so presets with equal shapes share one compilation.
+    """
+    shape = tuple(getattr(cfg, f) for f in _SHAPE_FIELDS)
+    knobs = {f.name: jnp.asarray(getattr(cfg, f.name), jnp.float32)
+             for f in dataclasses.fields(cfg) if f.name not in _SHAPE_FIELDS}
+    return _sample_jit(key, knobs, shape)
+
+
+def _sample(key: jax.Array, knobs: dict, shape: tuple) -> Volunteer:
+    import types
+
+    cfg = types.SimpleNamespace(**knobs, **dict(zip(_SHAPE_FIELDS, shape)))
+    N, M, G, T = cfg.n_nodes, cfg.n_iliac_nodes, cfg.n_gas, cfg.n_texture
+    ks = jax.random.split(key, 4)
+    # One draw per array (few PRNG kernels: compiles in a fraction of the time of one per field).
+    u_all = jax.random.uniform(ks[0], (40,))
+    u_gas = jax.random.uniform(ks[1], (6, G))
+    u_tex = jax.random.uniform(ks[2], (2, T))
+    n_tex = jax.random.normal(ks[3], (T, 3))
+    idx = iter(range(40))
+
+    def U(rng: Range):
+        return rng[0] + (rng[1] - rng[0]) * u_all[next(idx)]
+
+    L = U(cfg.aorta_length_mm)
+    r0 = U(cfg.aorta_radius_mm)
+    taper = U(cfg.aorta_taper)
+    ax = U(cfg.aorta_x_mm)
+    sway = U(cfg.sway_mm)
+    lam = U(cfg.sway_wavelength_mm)
+    sway_phase = U((0.0, 2 * np.pi))
+    wall = U(cfg.wall_mm)
+    has_an = U((0.0, 1.0)) < cfg.aneurysm_prob
+    an_d = U(cfg.aneurysm_max_diameter_mm)
+    an_len = U(cfg.aneurysm_length_mm)
+    an_frac = U(cfg.aneurysm_centre_frac)
+    layers = jnp.stack([U(cfg.skin_mm), U(cfg.fat_mm), U(cfg.muscle_mm)])
+    belly = jnp.stack([U(cfg.belly_curv_x), U(cfg.belly_curv_y), jnp.float32(0.0)])
+    gap = U(cfg.aorta_gap_mm)
 
     y = jnp.linspace(L / 2, -L / 2, N)  # cranial first
     s = (L / 2 - y) / L  # 0 at the hiatus, 1 at the bifurcation
@@ -213,23 +236,23 @@ def sample_volunteer(key: jax.Array, cfg: VolunteerConfig) -> Volunteer:
 
     # The spine sits deep enough that the largest aorta stays below the wall layers.
     min_depth = layers.sum() + gap + 2.0 * jnp.max(radius) + 8.0  # 8 mm of viscera above it
-    depth = jnp.maximum(_u(next(k), cfg.spine_depth_mm), min_depth)
-    v_height = _u(next(k), cfg.vertebra_height_mm)
-    period = v_height + _u(next(k), cfg.disc_mm)
+    depth = jnp.maximum(U(cfg.spine_depth_mm), min_depth)
+    v_height = U(cfg.vertebra_height_mm)
+    period = v_height + U(cfg.disc_mm)
     spine = jnp.stack([
-        jnp.float32(0.0), depth, _u(next(k), cfg.lordosis_mm), _u(next(k), (-30.0, 10.0)),
-        _u(next(k), cfg.vertebra_semi_lat_mm), _u(next(k), cfg.vertebra_semi_ap_mm), period, v_height,
+        jnp.float32(0.0), depth, U(cfg.lordosis_mm), U((-30.0, 10.0)),
+        U(cfg.vertebra_semi_lat_mm), U(cfg.vertebra_semi_ap_mm), period, v_height,
     ])
-    vertebra_y0 = _u(next(k), cfg.vertebra_phase) * spine[6]
+    vertebra_y0 = U(cfg.vertebra_phase) * spine[6]
 
     x = ax + sway * jnp.sin(2 * np.pi * y / lam + sway_phase)
     z = _spine_front_z(spine, belly, y) + gap + radius
     nodes = jnp.stack([x, y, z], -1)
 
     # Iliacs: from the bifurcation, diverging laterally, running caudally and slightly back.
-    r_il = jnp.minimum(_u(next(k), cfg.iliac_radius_mm), radius[-1])
-    il_len = _u(next(k), cfg.iliac_length_mm)
-    ang = jnp.deg2rad(_u(next(k), cfg.iliac_angle_deg))
+    r_il = jnp.minimum(U(cfg.iliac_radius_mm), radius[-1])
+    il_len = U(cfg.iliac_length_mm)
+    ang = jnp.deg2rad(U(cfg.iliac_angle_deg))
     tt = jnp.linspace(0.0, 1.0, M)
     sides = jnp.array([-1.0, 1.0])
     dirs = jnp.stack([sides * jnp.sin(ang), -jnp.cos(ang) * jnp.ones(2), -0.25 * jnp.ones(2)], -1)
@@ -238,31 +261,33 @@ def sample_volunteer(key: jax.Array, cfg: VolunteerConfig) -> Volunteer:
     il_radius = jnp.broadcast_to(r_il * (1.0 - 0.1 * tt), (2, M))
 
     ivc = jnp.stack([
-        ax - _u(next(k), cfg.ivc_offset_mm), jnp.float32(1.0), _u(next(k), cfg.ivc_semi_lat_mm),
-        _u(next(k), cfg.ivc_semi_ap_mm), -L / 2 - 15.0, L / 2 + 20.0,
+        ax - U(cfg.ivc_offset_mm), jnp.float32(1.0), U(cfg.ivc_semi_lat_mm),
+        U(cfg.ivc_semi_ap_mm), -L / 2 - 15.0, L / 2 + 20.0,
     ])
 
-    G = cfg.n_gas
-    gx = _u(next(k), cfg.gas_abs_x_mm, (G,)) * jnp.where(jax.random.bernoulli(next(k), 0.5, (G,)), 1.0, -1.0)
-    gy = _u(next(k), (-0.5, 0.5), (G,)) * L
-    gr = _u(next(k), cfg.gas_radius_mm, (G,))
-    gz = _skin_z(belly, gx, gy) - layers.sum() - _u(next(k), cfg.gas_depth_mm, (G,)) - gr
-    present = jax.random.bernoulli(next(k), cfg.gas_prob, (G,))
-    gas_radius = jnp.where(present, gr, -1.0)
+    def span(rng: Range, u):
+        return rng[0] + (rng[1] - rng[0]) * u
 
-    T = cfg.n_texture
-    wavelength = _u(next(k), (4.0, 20.0), (T,))  # mm: coarse echo-texture scale
-    d = jax.random.normal(next(k), (T, 3))
-    d = d / jnp.linalg.norm(d, axis=-1, keepdims=True)
+    gx = span(cfg.gas_abs_x_mm, u_gas[0]) * jnp.where(u_gas[1] < 0.5, 1.0, -1.0)
+    gy = (u_gas[2] - 0.5) * L
+    gr = span(cfg.gas_radius_mm, u_gas[3])
+    gz = _skin_z(belly, gx, gy) - layers.sum() - span(cfg.gas_depth_mm, u_gas[4]) - gr
+    gas_radius = jnp.where(u_gas[5] < cfg.gas_prob, gr, -1.0)
+
+    wavelength = span((4.0, 20.0), u_tex[0])  # mm: coarse echo-texture scale
+    d = n_tex / jnp.linalg.norm(n_tex, axis=-1, keepdims=True)
     tex_freq = d * (2 * np.pi / wavelength)[:, None]
     return Volunteer(
         aorta_nodes=nodes, aorta_radius=radius, wall_mm=wall, iliac_nodes=il_nodes,
         iliac_radius=il_radius, has_iliac=jnp.float32(cfg.bifurcation),
         aneurysm=jnp.stack([y_an, an_d_true, jnp.where(has_an, an_len, 0.0)]), ivc=ivc,
         spine=spine, vertebra_y0=vertebra_y0, layers=layers, belly=belly, gas_centre=jnp.stack([gx, gy, gz], -1),
-        gas_radius=gas_radius, tex_freq=tex_freq, tex_phase=_u(next(k), (0.0, 2 * np.pi), (T,)),
-        texture_amp=_u(next(k), cfg.texture_amp),
+        gas_radius=gas_radius, tex_freq=tex_freq, tex_phase=span((0.0, 2 * np.pi), u_tex[1]),
+        texture_amp=U(cfg.texture_amp),
     )
+
+
+_sample_jit = jax.jit(_sample, static_argnums=2)
 
 
 # ----------------------------------------------------------------------------- queries
@@ -433,17 +458,39 @@ def ground_truth_mesh(vol: Volunteer, spacing_mm: float = 1.0, chunk: int = 3276
     hi = (P + R[:, None]).max(0) + margin
     shape = np.ceil((hi - lo) / spacing_mm).astype(int) + 1
     axes = [lo[i] + spacing_mm * np.arange(shape[i]) for i in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3).astype(np.float32)
-    n = grid.shape[0]
-    pad = (-n) % chunk
-    grid = np.concatenate([grid, np.zeros((pad, 3), np.float32)]).reshape(-1, chunk, 3)
-    f = jax.jit(lambda v, g: jax.lax.map(lambda c: aorta_sdf(v, c), g))
-    sdf = np.array(f(vol, grid)).reshape(-1)[:n].reshape(shape)
+    sdf_fn = _aorta_sdf_jit
+    # Narrow band: a coarse pass (4 voxels) finds where the surface can be; the fine
+    # grid is evaluated there only. The sdf is 1-Lipschitz (smooth unions keep it below
+    # 1), so a coarse |sdf| above the coarse cell diagonal rules the whole cell out.
+    step = 4
+    cax = [a[::step] for a in axes]
+    coarse = _eval_points(sdf_fn, vol, np.stack(np.meshgrid(*cax, indexing="ij"), -1).reshape(-1, 3), chunk)
+    coarse = coarse.reshape([len(a) for a in cax])
+    up = coarse
+    for i in range(3):
+        up = np.repeat(up, step, axis=i)
+    up = up[: shape[0], : shape[1], : shape[2]]
+    band = np.abs(up) < 2.0 * step * spacing_mm * np.sqrt(3.0)
+    sdf = np.where(up > 0, FAR_MM, -FAR_MM).astype(np.float32)
+    ii = np.nonzero(band)
+    pts = np.stack([axes[i][ii[i]] for i in range(3)], -1)
+    sdf[ii] = _eval_points(sdf_fn, vol, pts, chunk)
     verts, faces, _, _ = measure.marching_cubes(sdf, 0.0, spacing=(spacing_mm,) * 3)
     tm = trimesh.Trimesh(verts + lo, faces, process=True)
     if tm.volume < 0:
         tm.invert()
     return Mesh.from_trimesh(tm)
+
+
+_aorta_sdf_jit = jax.jit(aorta_sdf)
+
+
+def _eval_points(fn, vol: Volunteer, pts: np.ndarray, chunk: int) -> np.ndarray:
+    """``aorta_sdf`` at host points ``[P, 3]`` in fixed-size chunks (one compilation)."""
+    n = pts.shape[0]
+    pts = np.concatenate([pts, np.zeros(((-n) % chunk, 3))]).astype(np.float32)
+    out = [np.asarray(fn(vol, pts[i : i + chunk])) for i in range(0, pts.shape[0], chunk)]
+    return np.concatenate(out)[:n]
 
 
 def save_ground_truth_ply(vol: Volunteer, path: str | pathlib.Path, spacing_mm: float = 1.0) -> Mesh:

@@ -98,18 +98,23 @@ def test_same_seed_same_bits_and_seeds_differ():
     assert not np.array_equal(np.asarray(a.aorta_nodes), np.asarray(c.aorta_nodes))
 
 
+def _queries(vol, pts):
+    return ph.aorta_sdf(vol, pts), ph.tissue_at(vol, pts)
+
+
 def test_vmap_over_4_volunteers_equals_4_calls():
-    cfg = ph.VolunteerConfig(n_nodes=24)
+    cfg = ph.VolunteerConfig()
     keys = jax.random.split(jax.random.PRNGKey(3), 4)
-    vols = jax.jit(jax.vmap(ph.sample_volunteer, in_axes=(0, None)), static_argnums=1)(keys, cfg)
+    vols = jax.vmap(ph.sample_volunteer, in_axes=(0, None))(keys, cfg)
     pts = jax.random.uniform(jax.random.PRNGKey(0), (4, 200, 3), minval=-90.0, maxval=60.0)
-    sd = jax.jit(jax.vmap(ph.aorta_sdf))(vols, pts)
-    tis = jax.jit(jax.vmap(ph.tissue_at))(vols, pts)
+    sd, tis = jax.jit(jax.vmap(_queries))(vols, pts)
+    one = jax.jit(_queries)
     for i in range(4):
-        vi = sample(keys[i], cfg)
+        vi = ph.sample_volunteer(keys[i], cfg)
         np.testing.assert_allclose(np.asarray(vols.aorta_nodes[i]), np.asarray(vi.aorta_nodes), rtol=1e-6, atol=1e-5)
-        np.testing.assert_allclose(np.asarray(sd[i]), np.asarray(aorta_sdf(vi, pts[i])), atol=1e-4)
-        np.testing.assert_array_equal(np.asarray(tis[i]), np.asarray(tissue_at(vi, pts[i])))
+        sdi, tii = one(vi, pts[i])
+        np.testing.assert_allclose(np.asarray(sd[i]), np.asarray(sdi), atol=1e-4)
+        np.testing.assert_array_equal(np.asarray(tis[i]), np.asarray(tii))
 
 
 def test_presets_differ_have_aneurysms_and_match_yaml():
@@ -125,7 +130,7 @@ def test_presets_differ_have_aneurysms_and_match_yaml():
 
 
 def test_no_bifurcation_and_no_aneurysm_switches():
-    cfg = ph.VolunteerConfig(n_nodes=24, bifurcation=False, aneurysm_prob=0.0, aorta_radius_mm=(10.0, 10.0),
+    cfg = ph.VolunteerConfig(bifurcation=False, aneurysm_prob=0.0, aorta_radius_mm=(10.0, 10.0),
                              aorta_taper=(1.0, 1.0))
     v = sample(jax.random.PRNGKey(0), cfg)
     assert float(ph.true_max_diameter_mm(v)) == pytest.approx(20.0, abs=1e-4)
