@@ -15,6 +15,11 @@ def rb():
     return R.load_model()
 
 
+@pytest.fixture(scope="module")
+def ik():
+    return jax.jit(R.solve_ik)
+
+
 def _random_q(n, seed=0):
     return np.random.default_rng(seed).uniform(-R.Q_LIMIT, R.Q_LIMIT, (n, R.NJ))
 
@@ -45,14 +50,6 @@ def test_c_fk_equals_dh_within_0p1mm(rb):
         assert np.abs(T[:3, :3] - Td[:3, :3]).max() < 1e-5
 
 
-def test_mjx_fk_equals_dh(rb):
-    qs = jnp.asarray(_random_q(16, seed=1), jnp.float32)
-    W_T_E, W_T_P = jax.jit(jax.vmap(lambda q: R.mjx_fk(rb, q)))(qs)
-    T_dh = jax.vmap(R.dh_fk)(qs)
-    assert float(jnp.abs(W_T_E[:, :3, 3] - T_dh[:, :3, 3]).max()) < 1e-4
-    np.testing.assert_allclose(W_T_P, W_T_E @ jnp.asarray(rb.E_T_P, jnp.float32), atol=1e-5)
-
-
 def test_probe_mount(rb):
     E_T_P = R.E_T_P_mm(rb)
     expect = np.diag([-1.0, -1.0, 1.0, 1.0])  # turned 180 deg about the flange axis
@@ -60,20 +57,21 @@ def test_probe_mount(rb):
     np.testing.assert_allclose(E_T_P, expect, atol=1e-9)
 
 
-def test_ik_reaches_probe_down_pose(rb):
+def test_ik_reaches_probe_down_pose(rb, ik):
     tgt = R.probe_down_pose(jnp.array([0.62, 0.08, 0.21]))
     E = jnp.asarray(rb.E_T_P, jnp.float32)
-    q = jax.jit(R.solve_ik)(tgt, E)
+    q = ik(tgt, E)
     assert (np.abs(np.asarray(q)) < R.Q_LIMIT).all()
     assert float(jnp.abs(R.pose_error(R.dh_fk(q) @ E, tgt)).max()) < 1e-4
 
 
-def test_mjx_step_equals_c_step_in_contact(rb):
+def test_mjx_step_equals_c_step_in_contact(rb, ik):
     """One mjx.step from a state with the probe pressed 0.8 mm into the skin plane (contact
-    active), random velocities and torques, equals C mj_step to 1e-5 (float64)."""
+    active), random velocities and torques, equals C mj_step to 1e-5 (float64); MJX's
+    forward kinematics (site poses) equals C's and hence the DH kinematics."""
     m = rb.mj_model
     E = jnp.asarray(rb.E_T_P, jnp.float32)
-    q = np.asarray(jax.jit(R.solve_ik)(R.probe_down_pose(jnp.array([0.6, 0.0, 0.1992])), E))
+    q = np.asarray(ik(R.probe_down_pose(jnp.array([0.6, 0.0, 0.1992])), E))
     rng = np.random.default_rng(0)
     d = mujoco.MjData(m)
     d.qpos[:] = q + rng.normal(0, 0.002, 7)  # rad
@@ -88,6 +86,8 @@ def test_mjx_step_equals_c_step_in_contact(rb):
         dx = mjx.put_data(m, d)
         dx = jax.jit(mjx.step)(mx, dx)
         qpos, qvel = np.asarray(dx.qpos), np.asarray(dx.qvel)
+        site_xpos = np.asarray(dx.site_xpos)  # kinematics of the pre-step state
+    np.testing.assert_allclose(site_xpos, d.site_xpos, atol=1e-9)
     mujoco.mj_step(m, d)
     np.testing.assert_allclose(qpos, d.qpos, atol=1e-5)
     np.testing.assert_allclose(qvel, d.qvel, atol=1e-5)
