@@ -62,3 +62,12 @@ def test_cli_multirun_debug_tiny(tmp_path):
         assert any((d / "checkpoints").iterdir())
     seeds = [json.loads((tmp_path / "mr" / j / "config.json").read_text())["seed"] for j in "01"]
     assert seeds == [0, 1]
+
+
+def test_slurm_launcher_composes():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=gpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher")
+    assert launcher.gpus_per_node == 1 and launcher.partition == "gpu"

@@ -37,6 +37,7 @@ def run_fit(
     progress: bool = True,
     stop_after_chunks: int | None = None,
     on_checkpoint=None,
+    mesh=None,
 ) -> tuple[FitState, list[dict[str, Any]]]:
     """Run (or resume) a fit to the end.
 
@@ -49,10 +50,22 @@ def run_fit(
       progress: draw a progress bar (epoch, loss, samples/s).
       stop_after_chunks: stop early after this many chunks in total (for tests).
       on_checkpoint: callback ``(chunk_index)`` after each save (for tests).
+      mesh: a cohort only: a ``volunteer`` device mesh (:mod:`inrjax.inr.sharding`) to shard the
+        volunteers over; the cohort is padded to a multiple of its size and unpadded on return.
     Returns:
       ``(state, history)``; ``history`` holds per-chunk mean metrics, with ``chunk``.
     """
     init, chunk = compiled(fit, cohort)
+    num_volunteers = None
+    if mesh is not None:
+        if not cohort:
+            raise ValueError("run_fit: mesh= shards a cohort; pass cohort=True")
+        from inrjax.inr import sharding
+
+        num_volunteers = data.frames.shape[0]
+        size = sharding.padded_size(num_volunteers, mesh)
+        data, key, hyper = (sharding.shard_volunteers(sharding.pad_volunteers(t, size), mesh)
+                            for t in (data, key, hyper))
     state = init(key, data, hyper)
     start, history = 0, []
     if checkpoints is not None:
@@ -86,6 +99,10 @@ def run_fit(
                     on_checkpoint(c + 1)
     finally:
         bar.close()
+    if num_volunteers is not None:
+        from inrjax.inr.sharding import unpad_volunteers
+
+        state = unpad_volunteers(state, num_volunteers)
     return state, history
 
 
