@@ -32,6 +32,11 @@ class ModelConfig:
       omega0: first-layer frequency (Sitzmann: 30).
       hidden_omega0: frequency of later layers (Sitzmann: 30).
       num_classes: M, label classes including background.
+      dtype: compute dtype of the hidden layers and heads, ``"float32"`` (default) or
+        ``"bfloat16"``. Parameters (the optimiser's master weights) stay float32 either way;
+        with bfloat16 the matmul operands and stored activations are bfloat16 (half the
+        activation bytes), while the first layer, every sine argument and the loss stay float32
+        (``omega0 * z`` reaches tens of radians, where a bfloat16 spacing of 0.25 rad is noise).
     """
 
     num_freqs: int = 10
@@ -41,6 +46,7 @@ class ModelConfig:
     omega0: float = 30.0
     hidden_omega0: float = 30.0
     num_classes: int = 2
+    dtype: str = "float32"
 
 
 def _uniform(bound: float) -> Callable:
@@ -56,6 +62,7 @@ class SineLayer(nn.Module):
     features: int
     omega0: float
     is_first: bool
+    dtype: str = "float32"
 
     @nn.compact
     def __call__(self, x: jnp.ndarray) -> jnp.ndarray:
@@ -63,9 +70,11 @@ class SineLayer(nn.Module):
         bound = 1.0 / fan_in if self.is_first else math.sqrt(6.0 / fan_in) / self.omega0
         dense = nn.Dense(
             self.features, kernel_init=_uniform(float(bound)),
-            bias_init=_uniform(1.0 / math.sqrt(fan_in)),
+            bias_init=_uniform(1.0 / math.sqrt(fan_in)), dtype=jnp.dtype(self.dtype),
         )
-        return jnp.sin(self.omega0 * dense(x))
+        z = dense(x)
+        # The sine is evaluated in float32 whatever the compute dtype; only its result is rounded.
+        return jnp.sin(self.omega0 * z.astype(jnp.float32)).astype(z.dtype)
 
 
 class Field(nn.Module):
@@ -80,12 +89,15 @@ class Field(nn.Module):
     def __call__(self, p: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
         c = self.config
         h = positional_encoding(p, c.num_freqs, c.include_input)
+        dt = jnp.dtype(c.dtype)
         for i in range(c.depth):
-            h = SineLayer(c.width, c.omega0 if i == 0 else c.hidden_omega0, is_first=i == 0)(h)
+            # The first layer stays float32: its inputs are the encoding and omega0 * z is large.
+            h = SineLayer(c.width, c.omega0 if i == 0 else c.hidden_omega0, is_first=i == 0,
+                          dtype="float32" if i == 0 else c.dtype)(h)
         head_bound = math.sqrt(6.0 / c.width) / c.hidden_omega0
-        intensity = nn.Dense(1, kernel_init=_uniform(head_bound), name="intensity_head")(h)[0]
-        logits = nn.Dense(c.num_classes, kernel_init=_uniform(head_bound), name="label_head")(h)
-        return intensity, logits
+        intensity = nn.Dense(1, kernel_init=_uniform(head_bound), dtype=dt, name="intensity_head")(h)[0]
+        logits = nn.Dense(c.num_classes, kernel_init=_uniform(head_bound), dtype=dt, name="label_head")(h)
+        return intensity.astype(jnp.float32), logits.astype(jnp.float32)
 
 
 def make_field(config: ModelConfig):

@@ -123,7 +123,8 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
     return optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(scale))
 
 
-def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int]) -> Fit:
+def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int],
+             pixels_per_slice: int | None = None) -> Fit:
     """Build the pure functions of one fit.
 
     Args:
@@ -131,16 +132,23 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
       train_cfg: the schedule.
       num_slots: padded number of frames N of the :class:`FitData` (static).
       image_shape: ``(H, W)``.
+      pixels_per_slice: ``batch="slice"`` only: evaluate just the first this-many entries of
+        ``FitData.pixel_table`` (the in-fan pixels) instead of all ``H * W`` pixels of the slice.
+        Pass ``int(data.num_pixels)`` (the largest over a cohort). The loss is the same (the
+        out-of-fan pixels have weight 0), the work is the fan's fraction of it (2/3 for the
+        default convex probe). Default ``None``: every pixel, as the paper writes it.
     """
     init_params, apply = make_field(model_cfg)
     h, w = image_shape
+    if pixels_per_slice is not None and not 0 < pixels_per_slice <= h * w:
+        raise ValueError(f"make_fit: pixels_per_slice={pixels_per_slice} not in (0, {h * w}]")
     if train_cfg.batch == "slice":
         epochs_per_chunk = max(1, train_cfg.steps_per_chunk // num_slots)
         while train_cfg.epochs % epochs_per_chunk:
             epochs_per_chunk -= 1
         steps_per_chunk = epochs_per_chunk * num_slots
         total_steps = train_cfg.epochs * num_slots
-        samples_per_step = h * w
+        samples_per_step = h * w if pixels_per_slice is None else pixels_per_slice
     elif train_cfg.batch == "pixels":
         steps_per_chunk = min(train_cfg.steps_per_chunk, train_cfg.steps)
         if train_cfg.steps % steps_per_chunk:
@@ -159,19 +167,42 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             key=k_train, center_mm=data.center_mm, half_extent_mm=data.half_extent_mm,
         )
 
-    def batch_indices(data: FitData, key: jax.Array, step: jnp.ndarray):
-        """``(slice_ids [B], pixel_ids [B], pixel_weight [B], active [])`` for ``step``."""
-        if train_cfg.batch == "slice":
-            epoch, slot = step // num_slots, step % num_slots
-            k_epoch = jax.random.fold_in(key, epoch)
-            slots = jnp.arange(num_slots)
-            r = jax.vmap(lambda j: jax.random.uniform(jax.random.fold_in(k_epoch, j)))(slots)
-            r = jnp.where(slots < data.num_slices, r, 2.0)  # padding slots sort last
-            order = jnp.argsort(r)
-            active = slot < data.num_slices
-            sid = data.slice_table[order[slot]]
-            pix = jnp.arange(h * w)
-            return jnp.full(h * w, sid), pix, data.pixel_weight, active
+    def epoch_order(data: FitData, key: jax.Array, epoch: jnp.ndarray) -> jnp.ndarray:
+        """``[N]`` slot order of ``epoch``: a random permutation of the training slots, padding last.
+
+        Computed once per epoch (not once per step): ``N`` keys and one sort per epoch.
+        """
+        k_epoch = jax.random.fold_in(key, epoch)
+        slots = jnp.arange(num_slots)
+        r = jax.vmap(lambda j: jax.random.uniform(jax.random.fold_in(k_epoch, j)))(slots)
+        r = jnp.where(slots < data.num_slices, r, 2.0)  # padding slots sort last
+        return jnp.argsort(r)
+
+    def to_unit(data: FitData, T: jnp.ndarray, u: jnp.ndarray, v: jnp.ndarray) -> jnp.ndarray:
+        """Pixels ``(u, v)`` of frame(s) ``T [..., 4, 4]`` -> [-1, 1]^3.
+
+        Written as multiply-adds, not a dot: a dot would follow ``jax_default_matmul_precision``
+        and under bf16/tf32 put ~0.1-0.4 mm of error on the coordinates themselves.
+        """
+        u = u.astype(jnp.float32)[..., None]
+        v = v.astype(jnp.float32)[..., None]
+        world = T[..., :3, 0] * u + T[..., :3, 1] * v + T[..., :3, 3]
+        return normalise(world, data.center_mm, data.half_extent_mm)
+
+    def slice_batch(data: FitData, sid: jnp.ndarray):
+        """All (or the first ``pixels_per_slice`` tabled) pixels of slice ``sid``, one pose."""
+        frame, label = data.frames[sid].reshape(-1), data.labels[sid].reshape(-1)
+        if pixels_per_slice is None:
+            pix, pw = jnp.arange(h * w), data.pixel_weight
+        else:
+            pix = data.pixel_table[:pixels_per_slice]
+            pw = (jnp.arange(pixels_per_slice) < data.num_pixels).astype(jnp.float32)
+        p = to_unit(data, data.W_T_I[sid], pix % w, pix // w)
+        sw = jnp.broadcast_to(data.semantic_weight[sid], pix.shape)
+        return p, frame[pix], label[pix], pw, sw
+
+    def pixel_batch(data: FitData, key: jax.Array, step: jnp.ndarray):
+        """``batch_size`` pixels drawn uniformly over the training slices and the fan."""
         k = jax.random.fold_in(key, step)
         k1, k2 = jax.random.split(k)
         b = train_cfg.batch_size
@@ -179,18 +210,14 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         j = jnp.floor(jax.random.uniform(k2, (b,)) * data.num_pixels).astype(jnp.int32)
         i = jnp.minimum(i, data.num_slices - 1)
         j = jnp.minimum(j, data.num_pixels - 1)
-        return data.slice_table[i], data.pixel_table[j], jnp.ones(b, jnp.float32), jnp.asarray(True)
-
-    def gather(data: FitData, sid, pix):
+        sid, pix = data.slice_table[i], data.pixel_table[j]
         v, u = pix // w, pix % w
-        uv1 = jnp.stack([u, v, jnp.zeros_like(u), jnp.ones_like(u)], -1).astype(jnp.float32)
-        world = jnp.einsum("bij,bj->bi", data.W_T_I[sid], uv1)[:, :3]
-        p = normalise(world, data.center_mm, data.half_extent_mm)
-        return p, data.frames[sid, v, u], data.labels[sid, v, u], data.semantic_weight[sid]
+        p = to_unit(data, data.W_T_I[sid], u, v)
+        return p, data.frames[sid, v, u], data.labels[sid, v, u], jnp.ones(b, jnp.float32), data.semantic_weight[sid]
 
-    def train_step(state: FitState, data: FitData, hyper: Hyper):
-        sid, pix, pw, active = batch_indices(data, state.key, state.step)
-        p, it, lt, sw = gather(data, sid, pix)
+    def update(state: FitState, hyper: Hyper, batch):
+        """One Adam step on ``batch = (p, intensity, label, pixel_weight, semantic_weight)``."""
+        p, it, lt, pw, sw = batch
 
         def loss_fn(params):
             ip, logits = apply(params, p)
@@ -200,17 +227,46 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         opt = make_optimizer(hyper, train_cfg, total_steps)
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
         params = optax.apply_updates(state.params, updates)
-        keep = lambda new, old: jax.tree.map(lambda a, b: jnp.where(active, a, b), new, old)  # noqa: E731
-        state = state.replace(
-            params=keep(params, state.params), opt_state=keep(opt_state, state.opt_state), step=state.step + 1
-        )
-        metrics = {"loss": loss, **parts, "active": active.astype(jnp.float32)}
-        return state, metrics
+        return state.replace(params=params, opt_state=opt_state), {"loss": loss, **parts}
+
+    def slice_step(state: FitState, data: FitData, hyper: Hyper, sid: jnp.ndarray, active: jnp.ndarray):
+        """One slot of an epoch; a padding slot (``active`` False) leaves params and Adam untouched.
+
+        ``lax.cond`` skips a padding slot's work in a single fit (held-out or exhale-rejected
+        frames are padding: a quarter of the slots in the default job); under the cohort's
+        ``vmap`` it becomes a select, exactly the masked update it replaces.
+        """
+        def skip(s):
+            zero = jnp.zeros((), jnp.float32)
+            return s, {"loss": zero, "mse": zero, "ce": zero}
+
+        state, m = jax.lax.cond(active, lambda s: update(s, hyper, slice_batch(data, sid)), skip, state)
+        return state.replace(step=state.step + 1), {**m, "active": active.astype(jnp.float32)}
+
+    def pixel_step(state: FitState, data: FitData, hyper: Hyper):
+        state, m = update(state, hyper, pixel_batch(data, state.key, state.step))
+        return state.replace(step=state.step + 1), {**m, "active": jnp.ones((), jnp.float32)}
 
     def run_chunk(state: FitState, data: FitData, hyper: Hyper):
-        """``steps_per_chunk`` steps in one scan; metrics averaged over active steps."""
+        """``steps_per_chunk`` steps in one scan; metrics averaged over active steps.
+
+        Slice batches: an outer scan over the chunk's epochs draws each epoch's order once,
+        an inner scan over its slots steps (a chunk always starts on an epoch boundary).
+        """
         TRACE_COUNT["run_chunk"] += 1
-        state, m = jax.lax.scan(lambda s, _: train_step(s, data, hyper), state, None, length=steps_per_chunk)
+        if train_cfg.batch == "slice":
+            def epoch(s, _):
+                order = epoch_order(data, s.key, s.step // num_slots)
+
+                def slot(s, k):
+                    return slice_step(s, data, hyper, data.slice_table[order[k]], k < data.num_slices)
+
+                return jax.lax.scan(slot, s, jnp.arange(num_slots))
+
+            state, m = jax.lax.scan(epoch, state, None, length=steps_per_chunk // num_slots)
+            m = jax.tree.map(lambda x: x.reshape(-1), m)
+        else:
+            state, m = jax.lax.scan(lambda s, _: pixel_step(s, data, hyper), state, None, length=steps_per_chunk)
         n = jnp.maximum(m["active"].sum(), 1.0)
         out = {k: (v * m["active"]).sum() / n for k, v in m.items() if k != "active"}
         return state, {**out, "active_steps": m["active"].sum()}
