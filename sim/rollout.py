@@ -270,7 +270,8 @@ def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
         new = _Carry(d=d, imp=imp, servo=servo, vel=vel, contact_seen=contact_seen, tip_prev_mm=Pa_T_P[:3, 3])
         return new, log
 
-    def rollout(key: jax.Array, vol: ph.Volunteer, breath: br.BreathingParams) -> FrameLog:
+    def init(key: jax.Array, vol: ph.Volunteer, breath: br.BreathingParams):
+        """``(carry, frame_keys [n_frames, 2], axes)`` at t = 0: probe above the aorta."""
         W_T_P0, q0, direction, lateral_axis = start_pose(cfg, vol, breath, robot)
         d = mjx.make_data(m).replace(qpos=q0)
         pos, quat, _ = skin_plane(vol, breath, W_T_P0[:3, 3], 0.0)
@@ -284,11 +285,34 @@ def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
             vel=jnp.zeros(3), contact_seen=jnp.bool_(False),
             tip_prev_mm=(P_T_W @ W_T_P0.at[:3, 3].multiply(MM))[:3, 3],
         )
-        keys = jax.random.split(key, cfg.n_frames)
-        _, logs = jax.lax.scan(functools.partial(frame, vol, breath, (direction, lateral_axis)), carry, keys)
+        return carry, jax.random.split(key, cfg.n_frames), (direction, lateral_axis)
+
+    def rollout(key: jax.Array, vol: ph.Volunteer, breath: br.BreathingParams) -> FrameLog:
+        carry, keys, axes = init(key, vol, breath)
+        _, logs = jax.lax.scan(functools.partial(frame, vol, breath, axes), carry, keys)
         return logs
 
+    rollout.init = init
+    rollout.frame = frame
     return rollout
+
+
+def run_host_loop(rollout, key: jax.Array, vol: ph.Volunteer, breath: br.BreathingParams) -> FrameLog:
+    """Same result as ``jit(rollout)(key, vol, breath)``, with the frame loop on the host:
+    one compiled frame step (its substeps a ``lax.scan``) called ``n_frames`` times.
+
+    On XLA:CPU a ``lax.scan`` of frames around the ``lax.scan`` of ``mjx.step`` runs ~30x
+    slower per physics step than the inner scan alone (measured: 20 ms vs 0.7 ms per step
+    on 2 cores); the host loop costs one dispatch per frame instead. Use the one-program
+    :func:`make_rollout` path for ``vmap`` on an accelerator.
+    """
+    carry, keys, axes = jax.jit(rollout.init)(key, vol, breath)
+    step = jax.jit(rollout.frame)
+    logs = []
+    for k in keys:
+        carry, log = step(vol, breath, axes, carry, k)
+        logs.append(log)
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *logs)
 
 
 def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict | None = None) -> Sweep:
@@ -345,11 +369,18 @@ def summarize(logs: FrameLog) -> dict[str, float]:
 
 def rollout_sweep(
     cfg: RolloutConfig, vol: ph.Volunteer, breath: br.BreathingParams, key: jax.Array,
-    robot: rb.Robot | None = None, metadata: dict | None = None,
+    robot: rb.Robot | None = None, metadata: dict | None = None, host_loop: bool | None = None,
 ) -> tuple[Sweep, FrameLog]:
-    """Simulate one sweep on the host: ``(Sweep in W mm, per-frame logs)``."""
+    """Simulate one sweep: ``(Sweep in W mm, per-frame logs)``.
+
+    ``host_loop`` (default: on CPU) runs the frames with :func:`run_host_loop`, else the
+    whole loop is one jitted program.
+    """
     robot = robot or rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
-    logs = jax.jit(make_rollout(cfg, robot))(key, vol, breath)
+    rollout = make_rollout(cfg, robot)
+    if host_loop is None:
+        host_loop = jax.default_backend() == "cpu"
+    logs = run_host_loop(rollout, key, vol, breath) if host_loop else jax.jit(rollout)(key, vol, breath)
     return to_sweep(cfg, logs, robot, metadata), logs
 
 

@@ -96,7 +96,8 @@ TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US)
 
 @pytest.fixture(scope="module")
 def tiny_rollout(robot):
-    return jax.jit(ro.make_rollout(TINY, robot))
+    r = ro.make_rollout(TINY, robot)
+    return lambda key, vol, breath: ro.run_host_loop(r, key, vol, breath)
 
 
 def _hold_breathing(breath):
