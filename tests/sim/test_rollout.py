@@ -89,6 +89,17 @@ def test_to_sweep_composes_eq1_in_mm(robot):
     np.testing.assert_allclose(sw.timestamps, logs.t_s[keep])
 
 
+def test_default_config_loads_with_paper_values():
+    import pathlib
+
+    import yaml
+
+    path = pathlib.Path(__file__).parents[2] / "configs" / "sim" / "default.yaml"
+    cfg = ro.RolloutConfig.from_dict(yaml.safe_load(path.read_text()))
+    assert cfg.impedance.force_n == 5.0 and cfg.impedance.k_axis == 200.0
+    assert cfg.substeps == 50  # 10 Hz frames, 2 ms physics
+
+
 # ------------------------------------------------------------------ closed loop (slow)
 
 TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US)
