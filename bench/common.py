@@ -120,16 +120,22 @@ def measure_ceilings(matmul_n: int, copy_mb: int, precisions: list[str]) -> dict
     return out
 
 
+_GRIDS: dict = {}
+
+
 def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0, chunk: int = 65536) -> dict:
     """The pipeline's radius check: the field's foreground on a grid over the trained region,
     zeroed outside coverage, per-slice equivalent radius against the truth (``pipeline.run``)."""
     from inrjax.pipeline import equivalent_radius_mm
 
-    fan = calibration.fan_mask(sweep.geometry)
-    lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
-    grid = Grid.covering(lo, hi, spacing_mm)
+    key = (id(sweep), spacing_mm, np.asarray(train_mask).tobytes())
+    if key not in _GRIDS:  # the grid and the coverage are the sweep's, not the fit's: once
+        fan = calibration.fan_mask(sweep.geometry)
+        lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
+        grid = Grid.covering(lo, hi, spacing_mm)
+        _GRIDS[key] = grid, coverage_mask(sweep.W_T_I[train_mask], fan, grid)
+    grid, covered = _GRIDS[key]
     _, probs = sample_field(fit_apply, state.params, state.center_mm, state.half_extent_mm, grid, chunk)
-    covered = coverage_mask(sweep.W_T_I[train_mask], fan, grid)
     fg = np.where(covered, 1.0 - probs[..., 0], 0.0)
     r = equivalent_radius_mm(fg, grid)
     return {"radius_mean_mm": float(r.mean()), "radius_error_mm": float(abs(r.mean() - RADIUS_MM)),

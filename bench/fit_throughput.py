@@ -152,6 +152,7 @@ def main() -> None:
             if kind.startswith("slice"):  # the paper schedule: 300 slices x 1000 epochs
                 r["paper_fit_s_300x1000"] = 300 * 1000 * r["step_ms"] / 1e3
             rows.append(r)
+            common.write_json(args.json, {**result, "throughput": rows})  # partial, in case of a kill
             print(common.table([r], ["precision", "kind", "batch", "step_ms", "samples_per_s", "achieved_tflops",
                                      "frac_of_ceiling", "first_chunk_s", "spread"]), flush=True)
     result["throughput"] = rows
