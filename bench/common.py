@@ -21,7 +21,7 @@ from inrjax.data import calibration
 from inrjax.data.synthetic import TubePhantom, default_geometry, tube_sweep
 from inrjax.inr.data import bounding_box_mm, make_fit_data
 from inrjax.sampling.coverage import coverage_mask
-from inrjax.sampling.grid import Grid, sample_field
+from inrjax.sampling.grid import Grid, make_evaluator
 
 RADIUS_MM = 10.0  # the default job's tube (configs/data/synthetic.yaml)
 
@@ -121,9 +121,26 @@ def measure_ceilings(matmul_n: int, copy_mb: int, precisions: list[str]) -> dict
 
 
 _GRIDS: dict = {}
+_EVALUATORS: dict = {}
 
 
-def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0, chunk: int = 65536) -> dict:
+def _foreground(fit_apply, state, grid: Grid, chunk: int) -> np.ndarray:
+    """``1 - p(background)`` on ``grid``, as ``sample_field`` computes it, with the evaluator
+    compiled once per model (``sample_field`` builds, so compiles, a new one on every call)."""
+    key = (id(fit_apply), chunk)
+    if key not in _EVALUATORS:
+        _EVALUATORS[key] = (fit_apply, make_evaluator(fit_apply, chunk))  # keep apply alive: id stays unique
+    evaluate = _EVALUATORS[key][1]
+    args = (state.params, jnp.asarray(state.center_mm, jnp.float32), jnp.asarray(state.half_extent_mm, jnp.float32),
+            jnp.asarray(grid.origin_mm, jnp.float32), jnp.asarray(grid.spacing_mm, jnp.float32),
+            jnp.asarray(grid.shape, jnp.int32))
+    n = grid.num_voxels
+    parts = [evaluate(*args, jnp.asarray(s, jnp.int32))[1][:, 0] for s in range(0, n, chunk)]
+    bg = np.concatenate(jax.device_get(parts))[:n]
+    return (1.0 - bg).reshape(grid.shape)
+
+
+def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0, chunk: int = 262144) -> dict:
     """The pipeline's radius check: the field's foreground on a grid over the trained region,
     zeroed outside coverage, per-slice equivalent radius against the truth (``pipeline.run``)."""
     from inrjax.pipeline import equivalent_radius_mm
@@ -135,8 +152,7 @@ def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0
         grid = Grid.covering(lo, hi, spacing_mm)
         _GRIDS[key] = grid, coverage_mask(sweep.W_T_I[train_mask], fan, grid)
     grid, covered = _GRIDS[key]
-    _, probs = sample_field(fit_apply, state.params, state.center_mm, state.half_extent_mm, grid, chunk)
-    fg = np.where(covered, 1.0 - probs[..., 0], 0.0)
+    fg = np.where(covered, _foreground(fit_apply, state, grid, chunk), 0.0)
     r = equivalent_radius_mm(fg, grid)
     return {"radius_mean_mm": float(r.mean()), "radius_error_mm": float(abs(r.mean() - RADIUS_MM)),
             "radius_max_abs_error_mm": float(np.abs(r - RADIUS_MM).max())}
