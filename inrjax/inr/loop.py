@@ -6,6 +6,7 @@ The device does all arithmetic inside :func:`~inrjax.inr.train.make_fit`'s
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -18,8 +19,14 @@ from inrjax.inr.train import Fit, FitState, Hyper
 from inrjax.io.checkpoints import CheckpointStore
 
 
+@functools.lru_cache(maxsize=64)
 def compiled(fit: Fit, cohort: bool):
-    """``(init, run_chunk)`` jitted, vmapped over the leading volunteer axis for a cohort."""
+    """``(init, run_chunk)`` jitted, vmapped over the leading volunteer axis for a cohort.
+
+    Cached per ``(fit, cohort)``: a fresh ``jax.vmap`` wrapper per call would be a new function
+    to ``jit`` and retrace and recompile the whole fit on every ``run_fit`` of the same ``Fit``
+    (sequential volunteers, a resumed or repeated fit).
+    """
     init, chunk = fit.init, fit.run_chunk
     if cohort:
         init, chunk = jax.vmap(init), jax.vmap(chunk)
