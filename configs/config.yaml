@@ -11,6 +11,8 @@ defaults:
   - qc: "on"
   - baseline: compounding
   - metrics: default
+  - volunteer: v1
+  - sim: default
   - hydra: default
   - optional debug: null
   - optional experiment: null

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from inrjax.config import Config, as_dict
@@ -59,6 +60,8 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
         if not d.path:
             raise ValueError("data.path is required for data=npz")
         return load_sweep(d.path), Truth()
+    if d.kind == "sim":
+        return simulate(cfg)
     if d.kind == "plus":
         from inrjax.data.plus import read_plus_sweep
 
@@ -66,6 +69,31 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
             raise ValueError("data.path (a PLUS .igs.mha/.seq.mha/.seq.nrrd) is required for data=plus")
         return read_plus_sweep(d.path, d.plus_config), Truth()
     raise ValueError(f"data.kind={d.kind!r} is not one of: synthetic, npz, plus")
+
+
+def simulate(cfg: Config) -> tuple[Sweep, Truth]:
+    """Simulate a sweep of ``cfg.volunteer`` with the robot loop of ``cfg.sim`` (see ``sim/``).
+
+    The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
+    """
+    from sim import phantom, robot, rollout
+
+    preset = phantom.Preset.from_dict(dict(cfg.volunteer or {"name": "v1"})) if cfg.volunteer else phantom.v1()
+    vol, breath = preset.build()
+    sim_cfg = dict(cfg.sim or {})
+    rcfg = rollout.RolloutConfig.from_dict(sim_cfg)
+    key = jax.random.fold_in(jax.random.PRNGKey(preset.seed), 2)
+    sweep, _ = rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name})
+    patient_T_W = np.linalg.inv(robot.W_T_PATIENT_MM)
+
+    def sdf(points_w):
+        pts = np.asarray(points_w, np.float64)
+        flat = (pts.reshape(-1, 3) @ patient_T_W[:3, :3].T + patient_T_W[:3, 3]).astype(np.float32)
+        out = np.concatenate([np.asarray(phantom.aorta_sdf(vol, jnp.asarray(flat[i:i + 262144])))
+                              for i in range(0, len(flat), 262144)])
+        return out.reshape(pts.shape[:-1])
+
+    return sweep.validate(), Truth(phantom=vol, sdf=sdf, max_diameter_mm=float(phantom.true_max_diameter_mm(vol)))
 
 
 def model_config(cfg: Config, num_classes: int) -> ModelConfig:
@@ -206,8 +234,13 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
     return np.asarray(res.volume, np.float32).transpose(2, 1, 0)
 
 
-def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth: Truth) -> dict[str, Any]:
-    """Roughness (paper Table I) and, with a truth, ASSD/HD95/Dice/volume change/diameter error."""
+def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth_diameter_mm: float | None) -> dict[str, Any]:
+    """Roughness (paper Table I) and, with a truth, ASSD/HD95/Dice/volume change/diameter error.
+
+    ``truth_diameter_mm`` is the true maximum diameter *within the imaged region* (measured
+    on ``truth_mesh`` the same way), so a sweep that stops short of the aneurysm is not
+    scored against a diameter it never saw.
+    """
     from inrjax.metrics.diameter import diameter_error
     from inrjax.metrics.roughness import roughness
     from inrjax.metrics.surface import accuracy
@@ -216,9 +249,9 @@ def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth: Truth) -> dic
     if truth_mesh is not None:
         out.update(accuracy(mesh, truth_mesh, n_samples=cfg.metrics.n_samples,
                             dice_spacing_mm=cfg.metrics.dice_spacing_mm))
-    if truth.max_diameter_mm is not None:
+    if truth_diameter_mm is not None:
         try:
-            out.update(diameter_error(mesh, truth.max_diameter_mm))
+            out.update(diameter_error(mesh, truth_diameter_mm))
         except ValueError as e:
             out["diameter_error"] = str(e)
     return {k: v for k, v in out.items() if np.isscalar(v) or isinstance(v, str)}
@@ -287,11 +320,18 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
                        radius_error_mm=float(abs(r.mean() - truth.radius_mm)),
                        radius_max_abs_error_mm=float(np.abs(r - truth.radius_mm).max()))
 
-    truth_mesh = None
+    truth_mesh, truth_diameter = None, None
     truth_prob = truth_probability(truth, grid, covered)
     if truth_prob is not None:
+        from inrjax.metrics.diameter import max_diameter
+
         truth_mesh, _ = extract_mesh(cfg, truth_prob, grid, method="cubes")
         write_mesh(out / "truth_mesh", truth_mesh)
+        try:
+            truth_diameter = max_diameter(truth_mesh)["max_diameter_mm"]
+        except ValueError as e:
+            log.warning("truth diameter: %s", e)
+        metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_mm=truth.max_diameter_mm)
     volumes_by_method = {"inr": fg}
     if cfg.baseline.enabled:
         volumes_by_method["compounding"] = compounded_probability(cfg, sweep, labels, train_mask, grid)
@@ -307,7 +347,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
             continue
         write_mesh(out / ("mesh" if name == "inr" else f"mesh_{name}"), mesh)
         methods[name] = {"watertight": bool(info.get("watertight", False)),
-                         "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth)}
+                         "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth_diameter)}
     metrics["methods"] = methods
     metrics["total_seconds"] = time.perf_counter() - t_start
     write_json(out / "metrics.json", metrics)
