@@ -151,8 +151,11 @@ def test_tiny_breath_hold_sweep(v1, robot, tiny_rollout):
     assert logs.keep.any()
     assert (logs.button[logs.keep]).all()  # frames are kept only with the button held
     y = logs.W_T_P[:, 1, 3] * 1000
-    released = ~logs.gate[1:] & ~logs.gate[:-1]
-    assert np.abs(np.diff(y)[released]).max() < 0.2  # robot halts on release (mm/frame)
+    # on release the robot halts: after one frame of settling (the ~0.2 mm impedance lag
+    # at 4 mm/s) the probe stays put (mm/frame)
+    g = logs.gate
+    settled = ~g[2:] & ~g[1:-1] & ~g[:-2]
+    assert np.abs(np.diff(y)[1:][settled]).max() < 0.1
     z = logs.W_T_P[:, 2, 3] * 1000
     kept_after_contact = logs.keep & (np.arange(len(z)) > 5)
     assert np.ptp(z[kept_after_contact]) < 1.0  # no breathing in kept frames
