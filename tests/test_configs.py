@@ -71,3 +71,18 @@ def test_slurm_launcher_composes():
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("SlurmLauncher")
     assert launcher.gpus_per_node == 1 and launcher.partition == "gpu"
+
+
+@pytest.mark.parametrize("volunteer", ["v1", "v2", "random"])
+@pytest.mark.parametrize("mode", ["free", "breath_hold"])
+def test_sim_main_config_composes(volunteer, mode):
+    from sim import phantom, rollout
+
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="sim_main", overrides=[f"volunteer={volunteer}", f"mode={mode}"])
+    from omegaconf import OmegaConf
+
+    preset = phantom.Preset.from_dict(OmegaConf.to_container(cfg.volunteer))
+    assert preset.name == volunteer
+    rcfg = rollout.RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim))
+    assert rcfg.impedance.force_n == 5.0 and rcfg.impedance.k_axis == 200.0  # the paper's contact

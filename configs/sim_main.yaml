@@ -1,0 +1,15 @@
+# `python -m sim`: simulate one robotic sweep and write it (sweep.npz, logs, ground truth, plots).
+#   python -m sim volunteer=v2 mode=breath_hold
+defaults:
+  - volunteer: v1
+  - sim: default
+  - _self_
+
+mode: free          # free | breath_hold (the volunteer holds the button after exhaling)
+seed: 0             # folded into the volunteer's seed for the imaging/segmenter noise
+
+hydra:
+  run:
+    dir: outputs/sim/${volunteer.name}-${mode}/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,45 @@
+"""``python -m sim``: simulate one robotic ultrasound sweep (Hydra, ``configs/sim_main.yaml``).
+
+Writes ``sweep.npz`` (an :class:`inrjax.types.Sweep` in W mm), ``logs.npz``, the
+ground-truth aorta ``aorta_gt.ply`` (W mm), ``summary.json`` (force and centring
+statistics) and ``trajectory.png`` (AP height over time with the breathing, and the
+contact force) into the run directory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+import jax
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="sim_main")
+def main(cfg: DictConfig) -> None:
+    from sim import phantom, rollout
+
+    if cfg.mode not in ("free", "breath_hold"):
+        raise ValueError(f"mode must be 'free' or 'breath_hold', got {cfg.mode!r}")
+    vol_cfg = OmegaConf.to_container(cfg.volunteer, resolve=True)
+    vol_cfg.setdefault("breathing", {})["mode"] = cfg.mode
+    preset = phantom.Preset.from_dict(vol_cfg)
+    vol, breath = preset.build()
+    rcfg = rollout.RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim, resolve=True))
+    key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(preset.seed), 2), cfg.seed)
+    sweep, logs = rollout.rollout_sweep(rcfg, vol, breath, key,
+                                        metadata={"volunteer": preset.name, "mode": cfg.mode})
+    out = Path(HydraConfig.get().runtime.output_dir)
+    paths = rollout.save_outputs(out, sweep, logs, vol)
+    summary = rollout.summarize(logs)
+    print(f"sim: {preset.name} {cfg.mode}: {sweep.num_frames} frames kept -> {out}")
+    for k, v in summary.items():
+        print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")
+    print("  files: " + ", ".join(p.name for p in paths.values()))
+
+
+if __name__ == "__main__":
+    main()
