@@ -1,13 +1,15 @@
-# The main job. `make run` (= `python -m inrjax`) runs this default:
-# the analytic tube sweep, the `fast` fit, dense sampling, a mesh and metrics.
+# The main job. `make run` (= `python -m inrjax`) runs this default: the robot sweeps
+# volunteer V1 (free breathing, 40 s), the exhale frames train the `fast` INR, the field is
+# sampled, meshed and scored against the true aorta beside conventional compounding.
+# About 3-4 min on 2 CPU cores. The analytic tube instead: data=synthetic breathing=none.
 defaults:
   - base_config
-  - data: synthetic
+  - data: sim
   - inr: fast
   - train: fast
   - sampling: default
   - mesh: cubes
-  - breathing: none
+  - breathing: exhale
   - qc: "on"
   - baseline: compounding
   - metrics: default
@@ -20,3 +22,13 @@ defaults:
 
 experiment: default
 seed: 0
+
+# The default sweep: slow enough (1.5 mm/s) that exhale clusters, one per 4 s breath, lie
+# 6 mm apart; from 20 mm below the hiatus over the aneurysm's widest part.
+sim:
+  n_frames: 400
+  start_offset_mm: 20.0
+  servo:
+    step_mm: 0.15
+breathing:
+  half_window_s: 0.4

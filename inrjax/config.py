@@ -93,11 +93,14 @@ class BreathingConfig:
 
 @dataclass
 class QcConfig:
-    """Segmentation quality check (paper Sec. II-C): largest component + radius moving average."""
+    """Segmentation quality check (paper Sec. II-C): largest component + radius against a
+    reference: ``causal`` (the paper's moving average of previous good slices) or ``centred``
+    (median of the neighbouring slices on both sides; follows aneurysm growth)."""
 
     enabled: bool = True
     max_rel_change: float = 0.25
     window: int = 5
+    reference: str = "centred"
 
 
 @dataclass

@@ -181,7 +181,8 @@ def quality_check(cfg: Config, sweep: Sweep, train_mask: np.ndarray) -> tuple[np
     from inrjax.breathing.qc import segmentation_qc
 
     r = segmentation_qc(sweep.labels, calibration.pixel_spacing_mm(sweep.geometry),
-                        max_rel_change=cfg.qc.max_rel_change, window=cfg.qc.window, slice_mask=train_mask)
+                        max_rel_change=cfg.qc.max_rel_change, window=cfg.qc.window, slice_mask=train_mask,
+                        reference=cfg.qc.reference)
     return r.labels, r.weight, {"qc_flagged": int((r.flagged & train_mask).sum())}
 
 
@@ -276,6 +277,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     write_json(out / "env.json", environment())
 
     sweep, truth = load_data(cfg)
+    if cfg.data.kind == "sim":
+        from inrjax.data.sweeps import save_sweep
+
+        save_sweep(sweep, out / "sweep.npz")  # reusable with data=npz data.path=...
     held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
     train_mask = select_training_frames(cfg, sweep, held)
     labels, semantic_weight, qc_info = quality_check(cfg, sweep, train_mask)
@@ -349,6 +354,14 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         methods[name] = {"watertight": bool(info.get("watertight", False)),
                          "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth_diameter)}
     metrics["methods"] = methods
+    from inrjax.io import figures
+
+    if sweep.trajectory is not None:
+        figures.trajectory_figure(out / "trajectory.png", sweep.timestamps, sweep.trajectory[:, 2], train_mask,
+                                  sweep.force)
+    sections = {"truth": truth_prob} if truth_prob is not None else {}
+    sections.update(volumes_by_method)
+    figures.section_figure(out / "section.png", sections, grid.spacing_mm)
     metrics["total_seconds"] = time.perf_counter() - t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)

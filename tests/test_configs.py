@@ -38,7 +38,8 @@ def test_every_config_composes(group, option):
 def test_default_config_is_typed():
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         typed = config_lib.to_typed(compose(config_name="config"))
-    assert typed.data.kind == "synthetic" and typed.train.name == "fast"
+    assert typed.data.kind == "sim" and typed.breathing.mode == "exhale" and typed.train.name == "fast"
+    assert typed.volunteer["name"] == "v1" and typed.sim["impedance"]["force_n"] == 5.0
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         with pytest.raises(Exception):
             compose(config_name="config", overrides=["train.not_a_field=1"])
@@ -51,7 +52,8 @@ def _run(args, cwd):
 
 
 def test_cli_multirun_debug_tiny(tmp_path):
-    r = _run(["--multirun", "debug=tiny", "seed=0,1", f"hydra.sweep.dir={tmp_path}/mr"], cwd=tmp_path)
+    r = _run(["--multirun", "debug=tiny", "data=synthetic", "breathing=none", "seed=0,1",
+              f"hydra.sweep.dir={tmp_path}/mr"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     for job in ("0", "1"):
         d = tmp_path / "mr" / job

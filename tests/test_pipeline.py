@@ -17,7 +17,8 @@ from test_configs import CONFIGS
 
 def test_default_job_recovers_tube(tmp_path):
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
-        cfg = config_lib.to_typed(compose(config_name="config", overrides=["progress=false"]))
+        cfg = config_lib.to_typed(compose(config_name="config", overrides=[
+            "progress=false", "data=synthetic", "breathing=none"]))
     metrics = pipeline.run(cfg, tmp_path)
     # Issue 2, item 9: radius within 0.5 mm from the label field, PSNR >= 25 dB on held-out slices.
     assert metrics["radius_error_mm"] < 0.5, metrics

@@ -17,3 +17,10 @@ train:
 sampling:
   spacing_mm: 3.0
 progress: false
+sim:
+  n_frames: 100
+  ultrasound:
+    width_px: 48
+    height_px: 48
+    n_lines: 32
+    n_samples: 128

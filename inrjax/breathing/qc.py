@@ -76,6 +76,7 @@ def segmentation_qc(
     window: int = 5,
     connectivity: int = 2,
     slice_mask: np.ndarray | None = None,
+    reference: str = "centred",
 ) -> QCResult:
     """Largest component per slice, radius moving average, flag departures (paper Sec. II-C).
 
@@ -89,6 +90,12 @@ def segmentation_qc(
       connectivity: 1 (4-) or 2 (8-neighbour) components.
       slice_mask: optional ``[N]`` bool, slices to judge (e.g. the exhale frames); the others
         get weight 0 and do not update the average.
+      reference: ``"causal"``: the paper's moving average over the previous ``window`` good
+        slices. ``"centred"`` (default): the median radius of the ``window`` present slices
+        before and the ``window`` after. The causal average cannot follow real growth: once an
+        aneurysm widens faster than ``max_rel_change`` per window, every later slice is flagged
+        (seen on simulated AAA sweeps: 36 of 81 exhale slices); a centred median follows
+        smooth growth and still rejects a slice that departs from both of its sides.
     Returns:
       :class:`QCResult`.
     Raises:
@@ -116,6 +123,18 @@ def segmentation_qc(
     if not present.any():
         raise QCError(f"labels: no judged slice contains class {aorta_class} (the aorta)")
 
+    if reference == "centred":
+        idx = np.flatnonzero(present)
+        flagged = np.ones(n, bool)
+        ref_mm = np.full(n, np.nan)
+        for k, i in enumerate(idx):
+            nb = np.r_[idx[max(0, k - window):k], idx[k + 1:k + 1 + window]]
+            ref_mm[i] = float(np.median(radius[nb])) if len(nb) else radius[i]
+            flagged[i] = abs(radius[i] - ref_mm[i]) > max_rel_change * ref_mm[i]
+        return QCResult(labels=clean, weight=(~flagged).astype(np.float32), flagged=flagged,
+                        radius_mm=radius, reference_mm=ref_mm)
+    if reference != "causal":
+        raise QCError(f"reference must be 'centred' or 'causal', got {reference!r}")
     # Seed the average with the median of the first `window` present slices, so a bad first
     # slice cannot become the reference; the seed drops out after `window` good slices.
     seed = float(np.median(radius[np.flatnonzero(present)[:window]]))

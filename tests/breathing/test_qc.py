@@ -81,3 +81,17 @@ def test_bad_input():
         qc.segmentation_qc(disk_labels([5.0]), (0.0, 1.0))
     with pytest.raises(qc.QCError, match="dtype"):
         qc.segmentation_qc(np.zeros((3, 8, 8)), SPACING)
+
+
+def test_centred_reference_follows_aneurysm_growth_causal_cascades():
+    # An aneurysm widening from 7 to 14 mm over 24 slices (3 %/slice; 16 % over 5 slices),
+    # then clusters of exhale slices with jumps of 30 % between clusters, plus one planted leak.
+    radii = np.r_[np.linspace(7.0, 9.0, 8), np.linspace(11.7, 14.0, 8), np.linspace(14.0, 12.0, 8)]
+    radii[19] = 20.0  # a leak
+    labels = disk_labels(radii, shape=(96, 96), centre_px=(48.0, 48.0))
+    centred = qc.segmentation_qc(labels, SPACING)
+    assert np.flatnonzero(centred.flagged).tolist() == [19]
+    causal = qc.segmentation_qc(labels, SPACING, reference="causal")
+    assert causal.flagged[8:].sum() > 8  # the paper's moving average never recovers after the jump
+    with pytest.raises(qc.QCError, match="reference"):
+        qc.segmentation_qc(labels, SPACING, reference="ahead")
