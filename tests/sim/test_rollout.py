@@ -1,6 +1,6 @@
-"""The closed loop -> Sweep. Cheap geometry/conversion tests run by default; the MJX
-closed-loop tests compile mjx.step inside two nested scans (1-2 min of XLA on a shared
-2-core CPU), so they are ``slow``."""
+"""The closed loop -> Sweep. Geometry/conversion tests, and two 4 s closed-loop sweeps (free
+and breath-hold, host frame loop: ~45 s on 2 cores) run by default; the full 60 s sweep is
+``slow``."""
 
 import dataclasses
 
@@ -100,7 +100,7 @@ def test_default_config_loads_with_paper_values():
     assert cfg.substeps == 50  # 10 Hz frames, 2 ms physics
 
 
-# ------------------------------------------------------------------ closed loop (slow)
+# ------------------------------------------------------------------ closed loop (tiny sweeps: default suite, ~1 min)
 
 TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US)
 
@@ -124,7 +124,6 @@ def _hold_breathing(breath):
     )
 
 
-@pytest.mark.slow
 def test_tiny_free_sweep(v1, robot, tiny_rollout):
     vol, breath = v1
     logs = tiny_rollout(jax.random.PRNGKey(0), vol, breath)
@@ -143,7 +142,6 @@ def test_tiny_free_sweep(v1, robot, tiny_rollout):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 
-@pytest.mark.slow
 def test_tiny_breath_hold_sweep(v1, robot, tiny_rollout):
     vol, breath = v1
     hold = _hold_breathing(breath)
