@@ -287,7 +287,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     train_sweep = sweep.replace(labels=labels)
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
-    fit = make_fit(mcfg, tcfg, sweep.num_frames, sweep.image_shape)
+    # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
+    # (same loss, ~2/3 of the work for a convex probe).
+    fit = make_fit(mcfg, tcfg, sweep.num_frames, sweep.image_shape,
+                   pixels_per_slice=int(data.num_pixels) if tcfg.batch == "slice" else None)
     store = None
     if cfg.checkpoint:
         ckpt_dir = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
