@@ -58,6 +58,25 @@ def block(x):
     return jax.block_until_ready(x)
 
 
+def time_chunks(run: Callable, state, args: tuple, repeats: int):
+    """Time a state-threading compiled chunk ``run(state, *args) -> (state, metrics)``.
+
+    Returns ``(state, metrics, first_s, times_s)``: the first call (compile included), then
+    ``repeats`` blocked calls.
+    """
+    t0 = time.perf_counter()
+    state, m = run(state, *args)
+    block(m)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        state, m = run(state, *args)
+        block(m)
+        times.append(time.perf_counter() - t0)
+    return state, m, first, times
+
+
 def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> tuple[float, list[float]]:
     """Median wall seconds of ``fn()`` (blocked) over ``repeats`` runs after ``warmup``."""
     for _ in range(warmup):

@@ -63,16 +63,7 @@ def throughput(model: ModelConfig, sweep, data, kind: str, batch: int, chunk: in
     hyper = Hyper.from_config(train)
     state = jax.jit(fit.init)(jax.random.PRNGKey(0), data, hyper)
     run = jax.jit(fit.run_chunk, donate_argnums=0)
-    t0 = time.perf_counter()
-    state, m = run(state, data, hyper)
-    common.block(m)
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        state, m = run(state, data, hyper)
-        common.block(m)
-        times.append(time.perf_counter() - t0)
+    state, m, first, times = common.time_chunks(run, state, (data, hyper), repeats)
     dt = float(np.median(times))
     steps = fit.steps_per_chunk
     samples = steps * fit.samples_per_step

@@ -160,16 +160,8 @@ def time_jax(model_cfg: ModelConfig, sweep, batch: int, steps: int, repeats: int
     hyper = Hyper.from_config(train)
     state = jax.jit(fit.init)(jax.random.PRNGKey(0), data, hyper)
     run = jax.jit(fit.run_chunk, donate_argnums=0)
-    t0 = time.perf_counter()
-    state, m = run(state, data, hyper)
-    jax.block_until_ready(m)
-    first = time.perf_counter() - t0
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        state, m = run(state, data, hyper)
-        jax.block_until_ready(m)
-        ts.append((time.perf_counter() - t0) / steps)
+    state, m, first, times = common.time_chunks(run, state, (data, hyper), repeats)
+    ts = [t / steps for t in times]
     jax.config.update("jax_default_matmul_precision", None)
     med = float(np.median(ts))
     return first, med, float((max(ts) - min(ts)) / med)

@@ -294,8 +294,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     store = None
     if cfg.checkpoint:
         ckpt_dir = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
-        store = CheckpointStore(ckpt_dir, fingerprint(cfg, sweep))
-        store.every = tcfg.checkpoint_every
+        store = CheckpointStore(ckpt_dir, fingerprint(cfg, sweep), every=tcfg.checkpoint_every)
     key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 0)
     t0 = time.perf_counter()
     state, history = run_fit(fit, data, key, Hyper.from_config(tcfg), checkpoints=store, progress=cfg.progress)

@@ -29,6 +29,8 @@ import flax.struct
 import jax
 import jax.numpy as jnp
 
+from sim import knobs as knobs_lib
+
 Range = tuple[float, float]
 
 
@@ -115,16 +117,12 @@ def sample_breathing(key: jax.Array, cfg: BreathingConfig) -> BreathingParams:
     """
     if cfg.mode not in ("free", "breath_hold"):
         raise ValueError(f"breathing mode must be 'free' or 'breath_hold', got {cfg.mode!r}")
-    shape = tuple(getattr(cfg, f) for f in _SHAPE_FIELDS)
-    knobs = {f.name: jnp.asarray(getattr(cfg, f.name), jnp.float32)
-             for f in dataclasses.fields(cfg) if f.name not in _SHAPE_FIELDS}
+    knobs, shape = knobs_lib.split(cfg, _SHAPE_FIELDS)
     return _sample_jit(key, knobs, shape)
 
 
 def _sample(key: jax.Array, knobs: dict, shape: tuple) -> BreathingParams:
-    import types
-
-    cfg = types.SimpleNamespace(**knobs, **dict(zip(_SHAPE_FIELDS, shape)))
+    cfg = knobs_lib.join(knobs, _SHAPE_FIELDS, shape)
     K = cfg.n_cycles
     k_u, k_n = jax.random.split(key)
     # Two PRNG draws in all (each draw is a separate kernel to compile).

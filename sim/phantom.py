@@ -38,6 +38,7 @@ import numpy as np
 
 from inrjax.types import Mesh
 from sim import breathing as breathing_lib
+from sim import knobs as knobs_lib
 
 Range = tuple[float, float]
 
@@ -185,16 +186,12 @@ def sample_volunteer(key: jax.Array, cfg: VolunteerConfig) -> Volunteer:
     Only the shape fields of ``cfg`` are static: its ranges and probabilities enter the
     compiled program as arrays, so presets with equal shapes share one compilation.
     """
-    shape = tuple(getattr(cfg, f) for f in _SHAPE_FIELDS)
-    knobs = {f.name: jnp.asarray(getattr(cfg, f.name), jnp.float32)
-             for f in dataclasses.fields(cfg) if f.name not in _SHAPE_FIELDS}
+    knobs, shape = knobs_lib.split(cfg, _SHAPE_FIELDS)
     return _sample_jit(key, knobs, shape)
 
 
 def _sample(key: jax.Array, knobs: dict, shape: tuple) -> Volunteer:
-    import types
-
-    cfg = types.SimpleNamespace(**knobs, **dict(zip(_SHAPE_FIELDS, shape)))
+    cfg = knobs_lib.join(knobs, _SHAPE_FIELDS, shape)
     N, M, G, T = cfg.n_nodes, cfg.n_iliac_nodes, cfg.n_gas, cfg.n_texture
     ks = jax.random.split(key, 4)
     # One draw per array (few PRNG kernels: compiles in a fraction of the time of one per field).

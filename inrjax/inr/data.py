@@ -7,6 +7,7 @@ into a cohort and sample *identically* to a fit of each alone (STYLE habit 5).
 from __future__ import annotations
 
 import flax.struct
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -148,6 +149,4 @@ def stack_fit_data(datas: list[FitData]) -> FitData:
         raise ValueError(f"stack_fit_data: sweeps have different image shapes {sorted(shapes)}")
     n = max(d.frames.shape[0] for d in datas)
     padded = [pad_fit_data(d, n) for d in datas]
-    import jax
-
     return jax.tree.map(lambda *xs: jnp.stack(xs), *padded)

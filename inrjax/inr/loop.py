@@ -100,7 +100,7 @@ def run_fit(
             bar.set_postfix_str(f"{where} loss {m['loss']:.4f} {rate:,.0f} samples/s")
             bar.update(1)
             last = c + 1 == fit.num_chunks
-            if checkpoints is not None and ((c + 1) % _every(checkpoints) == 0 or last):
+            if checkpoints is not None and ((c + 1) % checkpoints.every == 0 or last):
                 checkpoints.save(c + 1, state, history)
                 if on_checkpoint is not None:
                     on_checkpoint(c + 1)
@@ -112,6 +112,3 @@ def run_fit(
         state = unpad_volunteers(state, num_volunteers)
     return state, history
 
-
-def _every(checkpoints: CheckpointStore) -> int:
-    return getattr(checkpoints, "every", 1)

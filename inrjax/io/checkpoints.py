@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,6 @@ import orbax.checkpoint as ocp
 
 from inrjax.io.atomic import write_text
 
-log = logging.getLogger(__name__)
 # Orbax logs every save at INFO through absl; keep run logs readable.
 logging.getLogger("absl").setLevel(logging.WARNING)
 
@@ -51,9 +51,14 @@ class CheckpointStore:
       fingerprint: JSON-serialisable description of everything that shapes the fit
         (model, schedule, data identity, seed); resuming under another is refused.
       max_to_keep: how many recent checkpoints to keep (>= 2, so one can fall back).
+      every: save after every ``every``-th chunk (and always after the last).
     """
 
-    def __init__(self, directory: str | os.PathLike, fingerprint: dict[str, Any], max_to_keep: int = 3):
+    def __init__(self, directory: str | os.PathLike, fingerprint: dict[str, Any], max_to_keep: int = 3,
+                 every: int = 1):
+        if every < 1:
+            raise ValueError(f"CheckpointStore: every must be >= 1, got {every}")
+        self.every = every
         self.directory = Path(directory).absolute()
         self.directory.mkdir(parents=True, exist_ok=True)
         fp = json.loads(json.dumps(fingerprint))  # normalise tuples etc.
@@ -101,11 +106,9 @@ class CheckpointStore:
                 )
                 return step, restored["state"], list(restored["history"])
             except Exception as e:  # orbax raises many kinds on damaged files
-                log.warning("checkpoint %s/%d is unreadable (%s: %s); falling back to the previous one",
-                            self.directory, step, type(e).__name__, str(e)[:200])
-                import warnings
-
-                warnings.warn(f"checkpoint step {step} in {self.directory} is corrupt; falling back", stacklevel=2)
+                warnings.warn(f"checkpoint step {step} in {self.directory} is corrupt "
+                              f"({type(e).__name__}: {str(e)[:200]}); falling back to the previous one",
+                              stacklevel=2)
         return None
 
     def close(self) -> None:

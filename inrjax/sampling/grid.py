@@ -9,6 +9,7 @@ and foreground probability, float32) are kept on the host.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable
 
 import jax
@@ -55,6 +56,7 @@ class Grid:
         return cls(tuple(origin), tuple(sp), tuple(int(s) for s in shape))
 
 
+@functools.lru_cache(maxsize=8)
 def make_evaluator(apply: Callable, chunk: int = 65536):
     """Compile ``eval(params, center, half, grid_arrays, start) -> (intensity [chunk], prob [chunk, M])``.
 
