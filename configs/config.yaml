@@ -16,12 +16,15 @@ defaults:
   - volunteer: v1
   - sim: default
   - hydra: default
-  - optional debug: null
-  - optional experiment: null
   - _self_
+  # after _self_, so that these win over the values below
+  - scan: free
+  - optional experiment: null
+  - optional debug: null
 
 experiment: default
 seed: 0
+cache_dir: outputs/cache   # simulated sweeps, reused by runs of the same volunteer + robot settings
 
 # The default sweep: slow enough (1.5 mm/s) that exhale clusters, one per 4 s breath, lie
 # 6 mm apart; from 20 mm below the hiatus over the aneurysm's widest part.

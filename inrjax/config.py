@@ -22,6 +22,7 @@ class DataConfig:
     kind: ``synthetic`` (analytic tube), ``npz`` (a saved Sweep), ``plus`` (PLUS sequence
     + config XML) or ``sim`` (the simulated robot + volunteer).
     holdout_every: every k-th training-eligible frame is held out for evaluation (0: none).
+    save_sweep: ``sim``: also write the simulated sweep into the run directory (``sweep.npz``).
     """
 
     kind: str = "synthetic"
@@ -36,6 +37,7 @@ class DataConfig:
     breathing_period_s: float = 4.0
     frame_rate_hz: float = 10.0
     holdout_every: int = 4
+    save_sweep: bool = True
 
 
 @dataclass
@@ -74,6 +76,7 @@ class SamplingConfig:
     chunk: int = 65536
     write_nifti: bool = True
     write_mha: bool = True
+    write_npz: bool = True  # fields.npz: the label volumes + grid, to re-mesh without re-fitting
 
 
 @dataclass
@@ -116,12 +119,16 @@ class MeshConfig:
 
 @dataclass
 class BaselineConfig:
-    """Conventional compounding of the same training frames' label masks ("no INR" column)."""
+    """Conventional compounding of the same training frames' label masks ("no INR" column).
+
+    mesh_method: how its volume is meshed (``cubes``, ``paper``); ``None``: as ``mesh.method``.
+    """
 
     enabled: bool = True
     interpolation: str = "LINEAR"
     compounding: str = "MEAN"
     fill_holes: bool = True
+    mesh_method: Optional[str] = None
 
 
 @dataclass
@@ -137,10 +144,16 @@ class Config:
     """The whole run.
 
     resume_from: a previous run directory whose checkpoints this run continues.
+    seeds: fits of different seeds (``seed``, ``seed + 1``, ...) vmapped in one job; the INR's
+      metrics are their mean, with the spread and each seed's numbers beside it.
+    cache_dir: simulated sweeps are kept here and reused by runs of the same volunteer and
+      robot settings (``null``: always simulate).
     """
 
     experiment: str = "default"
     seed: int = 0
+    seeds: int = 1
+    cache_dir: Optional[str] = None
     progress: bool = True
     checkpoint: bool = True
     resume_from: Optional[str] = None

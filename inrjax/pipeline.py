@@ -83,7 +83,17 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
     sim_cfg = dict(cfg.sim or {})
     rcfg = rollout.RolloutConfig.from_dict(sim_cfg)
     key = jax.random.fold_in(jax.random.PRNGKey(preset.seed), 2)
-    sweep, _ = rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name})
+    mode = preset.breathing.mode
+
+    def roll():
+        return rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name, "mode": mode})[0]
+
+    from inrjax.data.cache import cache_key, cached_sweep, source_digest
+
+    ckey = cache_key({"volunteer": cfg.volunteer, "sim": sim_cfg}, source_digest(Path(rollout.__file__).parent))
+    sweep, hit = cached_sweep(cfg.cache_dir, ckey, roll)
+    if hit:
+        log.info("simulated sweep from the cache (%s)", ckey)
     patient_T_W = np.linalg.inv(robot.W_T_PATIENT_MM)
 
     def sdf(points_w):
@@ -121,6 +131,7 @@ def fingerprint(cfg: Config, sweep: Sweep) -> dict[str, Any]:
     for a in (sweep.frames, sweep.labels, sweep.W_T_I):
         h.update(np.ascontiguousarray(a).tobytes())
     return {"inr": dataclasses.asdict(cfg.inr), "train": dataclasses.asdict(cfg.train), "seed": cfg.seed,
+            "seeds": cfg.seeds,
             "data": dataclasses.asdict(cfg.data), "data_sha256": h.hexdigest()}
 
 
@@ -196,13 +207,14 @@ def label_volume(prob_xyz: np.ndarray, grid: Grid):
 def extract_mesh(cfg: Config, prob_xyz: np.ndarray, grid: Grid, method: str | None = None) -> tuple[Mesh, dict]:
     """Surface of ``prob = level`` by ``mesh.method`` (``cubes`` or ``paper``)."""
     from inrjax.mesh.cubes import marching_cubes
-    from inrjax.mesh.poisson import reconstruct_paper
 
     vol = label_volume(prob_xyz, grid)
     method = method or cfg.mesh.method
     if method == "cubes":
         return marching_cubes(vol, level=cfg.mesh.level)
     if method == "paper":
+        from inrjax.mesh.poisson import reconstruct_paper  # pymeshlab: only where Poisson meshes are made
+
         return reconstruct_paper(vol, level=cfg.mesh.level, k=cfg.mesh.fps_k, depth=cfg.mesh.poisson_depth)
     raise ValueError(f"mesh.method must be 'cubes' or 'paper', got {method!r}")
 
@@ -268,6 +280,62 @@ def write_mesh(stem: Path, mesh: Mesh) -> None:
             tm.export(tmp, file_type=ext)
 
 
+def fit_seeds(cfg: Config, fit, data, store) -> tuple[list[FitState], list[dict[str, Any]]]:
+    """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...), vmapped in one job.
+
+    Returns one :class:`FitState` per seed and the (seed-mean) chunk history.
+    """
+    seeds = max(1, int(cfg.seeds))
+    keys = [jax.random.fold_in(jax.random.PRNGKey(cfg.seed + s), 0) for s in range(seeds)]
+    hyper = Hyper.from_config(train_config(cfg))
+    run = dict(checkpoints=store, progress=cfg.progress)
+    if seeds == 1:
+        state, history = run_fit(fit, data, keys[0], hyper, **run)
+        return [state], history
+    from inrjax.inr.data import stack_fit_data
+
+    stacked = jax.tree.map(lambda x: jnp.stack([x] * seeds), hyper)
+    state, history = run_fit(fit, stack_fit_data([data] * seeds), jnp.stack(keys), stacked, cohort=True, **run)
+    return [jax.tree.map(lambda x, i=i: x[i], state) for i in range(seeds)], history
+
+
+def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean of each numeric metric over the seeds that have it, with ``<key>_std`` beside it.
+
+    Booleans are and-ed, other values come from the first seed that has them; with several
+    seeds, ``seeds`` counts them and ``failed_seeds`` those without a mesh.
+    """
+    if len(per_seed) == 1:
+        return dict(per_seed[0])
+    out: dict[str, Any] = {}
+    for k in dict.fromkeys(k for m in per_seed for k in m):
+        vals = [m[k] for m in per_seed if k in m]
+        if all(isinstance(x, bool) for x in vals):
+            out[k] = all(vals)
+        elif all(isinstance(x, (int, float)) for x in vals):
+            out[k], out[f"{k}_std"] = float(np.mean(vals)), float(np.std(vals))
+        else:
+            out[k] = vals[0]
+    out["seeds"] = len(per_seed)
+    out["failed_seeds"] = sum("mesh_error" in m for m in per_seed)
+    return out
+
+
+def write_selection(path: Path, sweep: Sweep, train_mask: np.ndarray, held: np.ndarray,
+                    semantic_weight: np.ndarray) -> None:
+    """Which frames trained (for figures): timestamps, trajectory, masks, QC weights; atomic."""
+    from inrjax.io.atomic import atomic_path
+
+    arrays = {"timestamps": sweep.timestamps, "train_mask": train_mask, "holdout_mask": held,
+              "semantic_weight": semantic_weight}
+    if sweep.trajectory is not None:
+        arrays["trajectory"] = sweep.trajectory
+    if sweep.force is not None:
+        arrays["force"] = sweep.force
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, **arrays)
+
+
 def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     """Run the main job and write its outputs into ``out_dir``; returns the metrics."""
     out = Path(out_dir)
@@ -277,13 +345,14 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     write_json(out / "env.json", environment())
 
     sweep, truth = load_data(cfg)
-    if cfg.data.kind == "sim":
+    if cfg.data.kind == "sim" and cfg.data.save_sweep:
         from inrjax.data.sweeps import save_sweep
 
         save_sweep(sweep, out / "sweep.npz")  # reusable with data=npz data.path=...
     held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
     train_mask = select_training_frames(cfg, sweep, held)
     labels, semantic_weight, qc_info = quality_check(cfg, sweep, train_mask)
+    write_selection(out / "selection.npz", sweep, train_mask, held, semantic_weight)
     train_sweep = sweep.replace(labels=labels)
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
@@ -295,9 +364,8 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     if cfg.checkpoint:
         ckpt_dir = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
         store = CheckpointStore(ckpt_dir, fingerprint(cfg, sweep), every=tcfg.checkpoint_every)
-    key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed), 0)
     t0 = time.perf_counter()
-    state, history = run_fit(fit, data, key, Hyper.from_config(tcfg), checkpoints=store, progress=cfg.progress)
+    states, history = fit_seeds(cfg, fit, data, store)
     fit_s = time.perf_counter() - t0
 
     metrics: dict[str, Any] = {
@@ -305,24 +373,23 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
-    metrics.update(evaluate_holdout(fit.apply, state, sweep, held))
+    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held) for st in states]))
 
     fan = calibration.fan_mask(sweep.geometry)
     lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
-    intensity, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid,
-                                    cfg.sampling.chunk)
     covered = coverage_mask(sweep.W_T_I[train_mask], fan, grid)
-    fg = np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32)
-    intensity = np.where(covered, intensity, 0.0).astype(np.float32)
-    exts = [e for e, on in ((".nii.gz", cfg.sampling.write_nifti), (".mha", cfg.sampling.write_mha)) if on]
-    for ext in exts:
-        volumes.write_volume(out / f"intensity{ext}", intensity, grid.origin_mm, grid.spacing_mm)
-        volumes.write_volume(out / f"label_prob{ext}", fg, grid.origin_mm, grid.spacing_mm)
-        volumes.write_volume(out / f"coverage{ext}", covered, grid.origin_mm, grid.spacing_mm)
+    fgs = []
+    for i, st in enumerate(states):
+        intensity, probs = sample_field(fit.apply, st.params, st.center_mm, st.half_extent_mm, grid,
+                                        cfg.sampling.chunk)
+        fgs.append(np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32))
+        if i == 0:
+            write_volumes(cfg, out, grid, intensity=np.where(covered, intensity, 0.0).astype(np.float32),
+                          label_prob=fgs[0], coverage=covered)
     metrics["grid_shape"] = list(grid.shape)
     if truth.radius_mm is not None:
-        r = equivalent_radius_mm(fg, grid)
+        r = equivalent_radius_mm(fgs[0], grid)
         metrics.update(radius_true_mm=truth.radius_mm, radius_mean_mm=float(r.mean()),
                        radius_error_mm=float(abs(r.mean() - truth.radius_mm)),
                        radius_max_abs_error_mm=float(np.abs(r - truth.radius_mm).max()))
@@ -339,35 +406,81 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         except ValueError as e:
             log.warning("truth diameter: %s", e)
         metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_mm=truth.max_diameter_mm)
-    volumes_by_method = {"inr": fg}
+    compounded = None
     if cfg.baseline.enabled:
-        volumes_by_method["compounding"] = compounded_probability(cfg, sweep, labels, train_mask, grid)
-        volumes.write_volume(out / "compounding_label_prob.nii.gz", volumes_by_method["compounding"],
-                             grid.origin_mm, grid.spacing_mm)
-    methods: dict[str, dict[str, Any]] = {}
-    for name, prob in volumes_by_method.items():
-        try:
-            mesh, info = extract_mesh(cfg, prob, grid)
-        except ValueError as e:  # a failed reconstruction should not take a whole multirun grid down
-            log.warning("%s: %s", name, e)
-            methods[name] = {"mesh_error": str(e)}
-            continue
-        write_mesh(out / ("mesh" if name == "inr" else f"mesh_{name}"), mesh)
-        methods[name] = {"watertight": bool(info.get("watertight", False)),
-                         "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth_diameter)}
-    metrics["methods"] = methods
+        compounded = compounded_probability(cfg, sweep, labels, train_mask, grid)
+        write_volumes(cfg, out, grid, compounding_label_prob=compounded)
+    if cfg.sampling.write_npz:
+        write_fields(out / "fields.npz", grid, fgs, compounded, covered)
+    metrics.update(score_methods(cfg, out, grid, fgs, compounded, truth_mesh, truth_diameter))
     from inrjax.io import figures
 
     if sweep.trajectory is not None:
         figures.trajectory_figure(out / "trajectory.png", sweep.timestamps, sweep.trajectory[:, 2], train_mask,
                                   sweep.force)
     sections = {"truth": truth_prob} if truth_prob is not None else {}
-    sections.update(volumes_by_method)
+    sections["inr"] = fgs[0]
+    if compounded is not None:
+        sections["compounding"] = compounded
     figures.section_figure(out / "section.png", sections, grid.spacing_mm)
     metrics["total_seconds"] = time.perf_counter() - t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
     return metrics
+
+
+def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray], compounded: np.ndarray | None,
+                  truth_mesh: Mesh | None, truth_diameter: float | None) -> dict[str, Any]:
+    """Mesh and score every method: ``{"methods": {"inr": ..., "compounding": ...}, "inr_seeds": [...]}``.
+
+    ``inr_probs`` holds one ``[X, Y, Z]`` label probability per seed (the INR row is their mean).
+    """
+    inr_seeds = [mesh_and_score(cfg, out, "mesh" if i == 0 else None, fg, grid, truth_mesh, truth_diameter)
+                 for i, fg in enumerate(inr_probs)]
+    result: dict[str, Any] = {"methods": {"inr": seed_summary(inr_seeds)}}
+    if len(inr_seeds) > 1:
+        result["inr_seeds"] = inr_seeds
+    if compounded is not None:
+        result["methods"]["compounding"] = mesh_and_score(cfg, out, "mesh_compounding", compounded, grid, truth_mesh,
+                                                          truth_diameter, method=cfg.baseline.mesh_method)
+    return result
+
+
+def write_fields(path: Path, grid: Grid, inr_probs: list[np.ndarray], compounded: np.ndarray | None,
+                 covered: np.ndarray) -> None:
+    """``fields.npz``: the grid, each seed's INR label probability, compounding's, the coverage (float16)."""
+    from inrjax.io.atomic import atomic_path
+
+    arrays = {"origin_mm": np.asarray(grid.origin_mm), "spacing_mm": np.asarray(grid.spacing_mm),
+              "inr": np.stack(inr_probs).astype(np.float16), "coverage": covered.astype(bool)}
+    if compounded is not None:
+        arrays["compounding"] = compounded.astype(np.float16)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, **arrays)
+
+
+def write_volumes(cfg: Config, out: Path, grid: Grid, **arrays: np.ndarray) -> None:
+    """Write each ``name=[X, Y, Z]`` array as ``out/name.nii.gz`` / ``.mha`` (as ``cfg.sampling`` says)."""
+    exts = [e for e, on in ((".nii.gz", cfg.sampling.write_nifti), (".mha", cfg.sampling.write_mha)) if on]
+    for name, arr in arrays.items():
+        for ext in exts:
+            volumes.write_volume(out / f"{name}{ext}", arr, grid.origin_mm, grid.spacing_mm)
+
+
+def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, grid: Grid,
+                   truth_mesh: Mesh | None, truth_diameter: float | None,
+                   method: str | None = None) -> dict[str, Any]:
+    """Mesh one method's probability volume, write it as ``out/stem.{ply,stl}`` (if ``stem``), score it."""
+    method = method or cfg.mesh.method
+    try:
+        mesh, info = extract_mesh(cfg, prob, grid, method=method)
+    except ValueError as e:  # a failed reconstruction should not take a whole multirun grid down
+        log.warning("%s: %s", stem, e)
+        return {"mesh_error": str(e)}
+    if stem:
+        write_mesh(out / stem, mesh)
+    return {"mesh_method": method, "watertight": bool(info.get("watertight", False)),
+            "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth_diameter)}
 
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",

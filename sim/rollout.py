@@ -367,6 +367,14 @@ def summarize(logs: FrameLog) -> dict[str, float]:
     }
 
 
+@functools.lru_cache(maxsize=8)
+def cached_rollout(cfg: RolloutConfig) -> tuple[rb.Robot, Any]:
+    """``(robot, rollout)`` built once per config, so repeated sweeps in one process (a Hydra
+    multirun over volunteers) reuse one compiled frame step instead of compiling it again."""
+    robot = rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
+    return robot, make_rollout(cfg, robot)
+
+
 def rollout_sweep(
     cfg: RolloutConfig, vol: ph.Volunteer, breath: br.BreathingParams, key: jax.Array,
     robot: rb.Robot | None = None, metadata: dict | None = None, host_loop: bool | None = None,
@@ -376,8 +384,10 @@ def rollout_sweep(
     ``host_loop`` (default: on CPU) runs the frames with :func:`run_host_loop`, else the
     whole loop is one jitted program.
     """
-    robot = robot or rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
-    rollout = make_rollout(cfg, robot)
+    if robot is None:
+        robot, rollout = cached_rollout(cfg)
+    else:
+        rollout = make_rollout(cfg, robot)
     if host_loop is None:
         host_loop = jax.default_backend() == "cpu"
     logs = run_host_loop(rollout, key, vol, breath) if host_loop else jax.jit(rollout)(key, vol, breath)

@@ -24,3 +24,9 @@ sim:
     height_px: 48
     n_lines: 32
     n_samples: 128
+  # the emulated segmenter's magnitudes are in pixels (tuned at 128 px): scaled to 48 px
+  segmenter:
+    sdf_scale_px: 1.5
+    jitter_scale_px: 2.5
+    under_px: [0.6, 1.5]
+    over_px: [0.6, 1.5]

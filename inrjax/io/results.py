@@ -59,4 +59,5 @@ def environment() -> dict[str, Any]:
     return {
         "git_sha": git_sha(), "python": platform.python_version(), "platform": platform.platform(),
         "packages": versions, "devices": [str(d) for d in jax.devices()], "backend": jax.default_backend(),
+        "device_kind": jax.devices()[0].device_kind, "cpu_count": os.cpu_count(),
     }

@@ -12,7 +12,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import SimpleITK as sitk
 
 from inrjax.io.atomic import atomic_path
 
@@ -26,6 +25,8 @@ def write_volume(
     compress: bool = True,
 ) -> Path:
     """Write ``array_xyz [X, Y, Z]`` with voxel (0,0,0) centred at ``origin_mm``; atomic."""
+    import SimpleITK as sitk  # lazily: a run that writes no volumes needs no SimpleITK (GPU machine)
+
     arr = np.asarray(array_xyz)
     if arr.ndim != 3:
         raise ValueError(f"write_volume: expected a 3D [X, Y, Z] array, got shape {arr.shape}")
@@ -43,6 +44,8 @@ def write_volume(
 
 def read_volume(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(array [X, Y, Z], origin [3], spacing [3], direction [3, 3])``."""
+    import SimpleITK as sitk
+
     img = sitk.ReadImage(str(path))
     arr = sitk.GetArrayFromImage(img).transpose(2, 1, 0)
     return arr, np.array(img.GetOrigin()), np.array(img.GetSpacing()), np.array(img.GetDirection()).reshape(3, 3)

@@ -14,7 +14,7 @@ import trimesh
 from inrjax.mesh import boundary as boundary_lib
 from inrjax.mesh.fps import fps_numpy
 from inrjax.mesh.normals import outward_normals
-from inrjax.mesh.volume import LabelVolume, MeshingError, finish_mesh
+from inrjax.mesh.volume import LabelVolume, MeshingError, finish_mesh, vessel_only
 from inrjax.types import Mesh
 
 
@@ -90,5 +90,6 @@ def reconstruct_paper(
         a voxel).
       **kwargs: passed to :func:`reconstruct_points`.
     """
+    volume = vessel_only(volume, level)
     pts, ids = (boundary_lib.contour_points if subvoxel else boundary_lib.label_points)(volume, level)
     return reconstruct_points(pts, ids, volume.sweep_axis, **kwargs)

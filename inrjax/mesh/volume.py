@@ -77,3 +77,31 @@ def finish_mesh(tm: trimesh.Trimesh) -> tuple[Mesh, dict]:
         "n_faces": int(len(tm.faces)), "volume_mm3": float(tm.volume) if watertight else float("nan"),
     }
     return Mesh.from_trimesh(tm), info
+
+
+def vessel_only(volume: LabelVolume, level: float = 0.5) -> LabelVolume:
+    """``volume`` with everything outside the vessel set to 0.
+
+    The vessel is the largest 3D connected component of ``prob > level``, and within each
+    slice across ``sweep_axis`` its largest 2D component. A per-slice convex hull of the raw
+    point cloud would otherwise span any stray island (a false-positive blob a few mm off the
+    aorta) and balloon the mesh. The kept region is dilated by one voxel so that the sub-voxel
+    iso-contour around it is unchanged.
+    """
+    from scipy import ndimage
+
+    prob = np.asarray(volume.prob, np.float32)
+    inside = prob > level
+    lab, n = ndimage.label(inside)
+    if n == 0:
+        raise MeshingError(f"prob: no voxel above level {level}, nothing to mesh")
+    keep = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    ax = volume.sweep_axis
+    keep = np.moveaxis(keep, ax, 0).copy()
+    for s in range(keep.shape[0]):
+        sl, m = ndimage.label(keep[s])
+        if m > 1:
+            keep[s] = sl == (np.argmax(np.bincount(sl.ravel())[1:]) + 1)
+    keep = np.moveaxis(keep, 0, ax)
+    grown = ndimage.binary_dilation(keep, iterations=1) & ~(inside & ~keep)
+    return dataclasses.replace(volume, prob=np.where(grown, prob, 0.0).astype(np.float32))

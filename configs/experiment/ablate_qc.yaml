@@ -1,0 +1,16 @@
+# @package _global_
+# Ablation (segmentation quality check) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
+# (metrics are the seed mean ± std).
+#
+#   python -m inrjax -m experiment=ablate_qc
+#   python -m experiments.tables ablation multirun/ablate_qc/<date>/<time> --readme experiments/README.md
+#   python -m experiments.figures.ablations multirun/ablate_qc/<date>/<time> --out experiments/figures/ablate_qc.png
+#
+# Runtime: EXPECTED_RUNTIME
+# Expected: EXPECTED_NUMBERS
+experiment: ablate_qc
+seeds: 3
+hydra:
+  sweeper:
+    params:
+      qc: on,off,paper

@@ -1,0 +1,17 @@
+# @package _global_
+# Ablation (SIREN depth and width) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
+# (metrics are the seed mean ± std).
+#
+#   python -m inrjax -m experiment=ablate_size
+#   python -m experiments.tables ablation multirun/ablate_size/<date>/<time> --readme experiments/README.md
+#   python -m experiments.figures.ablations multirun/ablate_size/<date>/<time> --out experiments/figures/ablate_size.png
+#
+# Runtime: EXPECTED_RUNTIME
+# Expected: EXPECTED_NUMBERS
+experiment: ablate_size
+seeds: 3
+hydra:
+  sweeper:
+    params:
+      inr.depth: 2,3,6
+      inr.width: 64,128,256

@@ -1,0 +1,16 @@
+# @package _global_
+# Ablation (training-frame stride) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
+# (metrics are the seed mean ± std).
+#
+#   python -m inrjax -m experiment=ablate_stride
+#   python -m experiments.tables ablation multirun/ablate_stride/<date>/<time> --readme experiments/README.md
+#   python -m experiments.figures.ablations multirun/ablate_stride/<date>/<time> --out experiments/figures/ablate_stride.png
+#
+# Runtime: EXPECTED_RUNTIME
+# Expected: EXPECTED_NUMBERS
+experiment: ablate_stride
+seeds: 3
+hydra:
+  sweeper:
+    params:
+      breathing.stride: 1,2,3,4

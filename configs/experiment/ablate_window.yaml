@@ -1,0 +1,16 @@
+# @package _global_
+# Ablation (exhale window half-width (s)) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
+# (metrics are the seed mean ± std).
+#
+#   python -m inrjax -m experiment=ablate_window
+#   python -m experiments.tables ablation multirun/ablate_window/<date>/<time> --readme experiments/README.md
+#   python -m experiments.figures.ablations multirun/ablate_window/<date>/<time> --out experiments/figures/ablate_window.png
+#
+# Runtime: EXPECTED_RUNTIME
+# Expected: EXPECTED_NUMBERS
+experiment: ablate_window
+seeds: 3
+hydra:
+  sweeper:
+    params:
+      breathing.half_window_s: 0.2,0.4,0.6,0.8

@@ -1,0 +1,1 @@
+"""Experiments: the paper's Table I, ablations and figures, built from run directories only."""

@@ -1,0 +1,29 @@
+"""Shared bits of the figure scripts: offscreen matplotlib, atomic PNG writes, run labels."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from experiments.results import Run  # noqa: E402
+from inrjax.io.atomic import atomic_path  # noqa: E402
+
+SCAN_NAMES = {"breath_hold": "breath-hold", "free": "free breathing"}
+METHOD_COLOURS = {"compounding": "tab:gray", "inr": "tab:red", "truth": "tab:green"}
+
+
+def cell_label(run: Run) -> str:
+    return f"{run.volunteer.upper()} {SCAN_NAMES.get(run.scan, run.scan)}"
+
+
+def save(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Write ``fig`` as a PNG atomically and close it."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path

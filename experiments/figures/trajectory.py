@@ -1,0 +1,44 @@
+"""Paper Fig. 5: the probe's AP trajectory in both scan modes with the training frames marked.
+
+    python -m experiments.figures.trajectory multirun/table1/<date>/<time> --out experiments/figures/trajectory.png
+
+Reads each run's ``selection.npz`` (timestamps, probe trajectory in W mm, training mask).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from experiments.figures.common import cell_label, plt, save
+from experiments.results import find_runs
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--out", default="experiments/figures/trajectory.png")
+    a = ap.parse_args(argv)
+    runs = [r for r in find_runs(*a.runs) if (r.path / "selection.npz").exists()]
+    runs = sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    if not runs:
+        raise SystemExit("no run with selection.npz (and a probe trajectory) under the given paths")
+    fig, axes = plt.subplots(len(runs), 1, figsize=(10, 2.2 * len(runs)), squeeze=False)
+    for ax, r in zip(axes[:, 0], runs):
+        with np.load(r.path / "selection.npz") as z:
+            t, kept = z["timestamps"], z["train_mask"].astype(bool)
+            if "trajectory" not in z.files:
+                raise SystemExit(f"{r.path}: selection.npz holds no probe trajectory")
+            h = z["trajectory"][:, 2]
+        ax.plot(t, h, ".-", lw=0.8, ms=2, color="0.35", label="probe tip AP height (kept frames)")
+        ax.plot(t[kept], h[kept], "o", ms=3, color="tab:red", label=f"training frames ({kept.sum()})")
+        ax.set_title(f"{cell_label(r)} ({r.filter} filter)", fontsize=9, loc="left")
+        ax.set_ylabel("AP (mm)")
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("time (s)")
+    print(save(fig, a.out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,88 @@
+"""Re-mesh and re-score finished runs from their saved fields, without fitting again.
+
+    python -m experiments.rescore RUN_OR_MULTIRUN_DIR [...] -- mesh.method=paper baseline.mesh_method=cubes
+
+Reads each run's ``fields.npz`` (label volumes and grid), ``truth_mesh.ply`` and
+``config.json``; applies the dotted overrides to the run's config; writes the new meshes,
+``metrics.json`` (the previous methods kept under ``methods_before_rescore``) and
+``config.json``, all atomically. Used when the fit ran on a machine without the meshing
+libraries (the GPU machine has no pymeshlab): fit there with ``mesh=cubes``, re-mesh here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from experiments.results import find_runs
+from inrjax.config import as_dict, to_typed
+from inrjax.io.results import write_json
+from inrjax.pipeline import score_methods
+from inrjax.sampling.grid import Grid
+from inrjax.types import Mesh
+
+
+def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
+    """``key.sub=value`` strings (values parsed as YAML) applied to a nested dict, in place."""
+    for o in overrides:
+        key, sep, value = o.partition("=")
+        if not sep:
+            raise ValueError(f"override {o!r}: expected key=value")
+        node = cfg
+        *parents, leaf = key.split(".")
+        for k in parents:
+            if not isinstance(node.get(k), dict):
+                raise ValueError(f"override {o!r}: {k!r} is not a config section")
+            node = node[k]
+        if leaf not in node:
+            raise ValueError(f"override {o!r}: unknown key {leaf!r}")
+        node[leaf] = yaml.safe_load(value)
+    return cfg
+
+
+def rescore(run_dir: Path, overrides: list[str]) -> dict:
+    """Re-mesh and score one run; returns its new metrics."""
+    import trimesh
+
+    fields = run_dir / "fields.npz"
+    if not fields.exists():
+        raise FileNotFoundError(f"{run_dir}: no fields.npz (run with sampling.write_npz=true)")
+    cfg = to_typed(apply_overrides(json.loads((run_dir / "config.json").read_text()), overrides))
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    with np.load(fields) as z:
+        inr = [p.astype(np.float32) for p in z["inr"]]
+        comp = z["compounding"].astype(np.float32) if "compounding" in z.files else None
+        grid = Grid(origin_mm=tuple(z["origin_mm"].tolist()), spacing_mm=tuple(z["spacing_mm"].tolist()),
+                    shape=inr[0].shape)
+    truth_path = run_dir / "truth_mesh.ply"
+    truth = Mesh.from_trimesh(trimesh.load(truth_path)) if truth_path.exists() else None
+    new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth,
+                        metrics.get("truth_max_diameter_imaged_mm"))
+    metrics.setdefault("methods_before_rescore", metrics.get("methods"))
+    metrics.update(new)
+    metrics["rescored_with"] = overrides
+    write_json(run_dir / "metrics.json", metrics)
+    write_json(run_dir / "config.json", as_dict(cfg))
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    dirs, overrides = (argv[: argv.index("--")], argv[argv.index("--") + 1:]) if "--" in argv else (argv, [])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+")
+    a = ap.parse_args(dirs)
+    for run in find_runs(*a.runs):
+        m = rescore(run.path, overrides)
+        print(run.path, {k: {q: m["methods"][k].get(q) for q in ("laplacian_mean_mm", "assd_mm")}
+                         for k in m["methods"]})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

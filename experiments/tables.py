@@ -1,0 +1,212 @@
+"""Markdown tables and the paper's findings from finished runs; writes ``experiments/README.md``.
+
+    python -m experiments.tables table1 multirun/table1/<date>/<time> [--no-comp multirun/no_compensation/...]
+    python -m experiments.tables ablation multirun/ablate_encoding/<date>/<time>
+    add --readme experiments/README.md to put the table (between its markers) into the README
+
+Every number comes from the runs' ``metrics.json``; nothing here is typed by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+from experiments.results import Run, find_runs
+
+METHODS = ("compounding", "inr")
+METHOD_NAMES = {"compounding": "no INR (compounding)", "inr": "with INR"}
+SCAN_NAMES = {"breath_hold": "breath-hold button", "free": "free breathing"}
+# (metrics.json key, column title, format)
+COLUMNS = (
+    ("laplacian_mean_mm", "roughness mean (mm)", "{:.3f}"),
+    ("laplacian_median_mm", "roughness median (mm)", "{:.3f}"),
+    ("assd_mm", "ASSD (mm)", "{:.2f}"),
+    ("hd95_mm", "HD95 (mm)", "{:.2f}"),
+    ("dice", "Dice", "{:.3f}"),
+    ("volume_change", "volume change", "{:+.1%}"),
+    ("max_diameter_mm", "max diameter (mm)", "{:.1f}"),
+    ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
+)
+
+
+def fmt(method: dict[str, Any], key: str, spec: str) -> str:
+    """One cell: the value (seed mean) and, when several seeds ran, ``± std``."""
+    v = method.get(key)
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return "-"
+    out = spec.format(v)
+    std = method.get(f"{key}_std")
+    if isinstance(std, (int, float)) and std > 0:
+        out += " ± " + spec.replace("+", "").format(std)
+    return out
+
+
+def markdown(header: list[str], rows: Iterable[list[str]]) -> str:
+    rows = list(rows)
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def table1(runs: list[Run]) -> str:
+    """One row per (volunteer, scan, method), the paper's roughness rows first, then accuracy."""
+    header = ["volunteer", "scan", "method", "train frames"] + [c[1] for c in COLUMNS]
+    rows = []
+    for r in sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold")):
+        for m in METHODS:
+            if m not in r.metrics.get("methods", {}):
+                continue
+            rows.append([r.volunteer.upper(), SCAN_NAMES.get(r.scan, r.scan), METHOD_NAMES[m],
+                         str(r.metrics.get("train_frames", "-"))]
+                        + [fmt(r.method(m), k, s) for k, _, s in COLUMNS])
+    return markdown(header, rows)
+
+
+def paper_layout(runs: list[Run]) -> str:
+    """Table I as the paper lays it out: columns = (volunteer, scan), rows = method x mean/median."""
+    cells = sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    header = ["", ""] + [f"{r.volunteer.upper()} {SCAN_NAMES.get(r.scan, r.scan)}" for r in cells]
+    rows = []
+    for m in METHODS:
+        for key, name in (("laplacian_mean_mm", "mean"), ("laplacian_median_mm", "median")):
+            rows.append([METHOD_NAMES[m], name] + [fmt(r.method(m), key, "{:.3f}") for r in cells])
+    return markdown(header, rows)
+
+
+def findings(runs: list[Run], no_comp: list[Run] | None = None) -> list[tuple[str, bool, str]]:
+    """The issue's acceptance statements, each ``(statement, holds, the numbers behind it)``."""
+    out = []
+    for r in sorted(runs, key=lambda r: (r.volunteer, r.scan)):
+        cell = f"{r.volunteer.upper()} {SCAN_NAMES.get(r.scan, r.scan)}"
+        inr, comp = r.method("inr"), r.method("compounding")
+        if not inr or not comp or "mesh_error" in inr or "mesh_error" in comp:
+            out.append((f"{cell}: both methods meshed", False, json.dumps({"inr": inr, "comp": comp})[:200]))
+            continue
+        mean = (inr["laplacian_mean_mm"], comp["laplacian_mean_mm"])
+        med = (inr["laplacian_median_mm"], comp["laplacian_median_mm"])
+        out.append((f"{cell}: INR roughness lower than compounding (mean and median)",
+                    mean[0] < mean[1] and med[0] < med[1],
+                    f"mean {mean[1]:.3f} -> {mean[0]:.3f}, median {med[1]:.3f} -> {med[0]:.3f} mm"))
+        if "volume_change" in inr:
+            out.append((f"{cell}: INR volume change within 5 %", abs(inr["volume_change"]) <= 0.05,
+                        f"{inr['volume_change']:+.1%} (compounding {comp.get('volume_change', float('nan')):+.1%})"))
+        if "assd_mm" in inr:
+            out.append((f"{cell}: INR ASSD no worse than compounding", inr["assd_mm"] <= comp["assd_mm"],
+                        f"{inr['assd_mm']:.2f} vs {comp['assd_mm']:.2f} mm"))
+        if "diameter_error_mm" in inr:
+            out.append((f"{cell}: INR max diameter within 1 mm of the truth", abs(inr["diameter_error_mm"]) <= 1.0,
+                        f"{inr['max_diameter_mm']:.1f} vs truth {inr['max_diameter_mm'] - inr['diameter_error_mm']:.1f}"
+                        f" mm ({inr['diameter_error_mm']:+.2f})"))
+    for nc in no_comp or []:
+        free = [r for r in runs if r.volunteer == nc.volunteer and r.scan == "free"]
+        if not free:
+            continue
+        a, b = free[0].method("inr").get("assd_mm"), nc.method("inr").get("assd_mm")
+        if a is not None and b is not None:
+            out.append((f"{nc.volunteer.upper()} free breathing: exhale filter beats no compensation on ASSD (INR)",
+                        a < b, f"{a:.2f} (exhale) vs {b:.2f} mm (all frames)"))
+    return out
+
+
+def findings_markdown(items: list[tuple[str, bool, str]]) -> str:
+    return "\n".join(f"- {'holds' if ok else '**does not hold**'}: {s} ({nums})" for s, ok, nums in items)
+
+
+def no_compensation_table(runs: list[Run], table1_runs: list[Run]) -> str:
+    """INR (and compounding) with every frame against the exhale-gated free-breathing cell."""
+    header = ["volunteer", "frames", "method", "train frames"] + [c[1] for c in COLUMNS]
+    rows = []
+    for nc in sorted(runs, key=lambda r: r.volunteer):
+        gated = [r for r in table1_runs if r.volunteer == nc.volunteer and r.scan == "free"]
+        for label, r in [("all (no compensation)", nc)] + [("exhale gated", g) for g in gated]:
+            for m in METHODS:
+                if r.method(m):
+                    rows.append([r.volunteer.upper(), label, METHOD_NAMES[m], str(r.metrics.get("train_frames"))]
+                                + [fmt(r.method(m), k, s) for k, _, s in COLUMNS])
+    return markdown(header, rows)
+
+
+def swept_keys(runs: list[Run]) -> list[str]:
+    """Override keys whose value differs between runs (what an ablation grid varied)."""
+    values: dict[str, set] = {}
+    for r in runs:
+        for o in r.overrides:
+            k, _, v = o.lstrip("+~").partition("=")
+            values.setdefault(k, set()).add(v)
+    return [k for k, v in values.items() if len(v) > 1]
+
+
+def ablation_table(runs: list[Run]) -> str:
+    """One row per job of an ablation multirun: the swept values, then INR metrics (seed mean ± std)."""
+    keys = swept_keys(runs)
+    header = keys + ["train frames", "seeds"] + [c[1] for c in COLUMNS] + ["compounding roughness mean (mm)"]
+    rows = []
+    for r in runs:
+        inr = r.method("inr")
+        rows.append([str(r.override(k)) for k in keys]
+                    + [str(r.metrics.get("train_frames")), str(inr.get("seeds", 1))]
+                    + [fmt(inr, k, s) for k, _, s in COLUMNS]
+                    + [fmt(r.method("compounding"), "laplacian_mean_mm", "{:.3f}")])
+    return markdown(header, rows)
+
+
+def run_facts(runs: list[Run]) -> str:
+    """Device, total job time and the command line behind a set of runs."""
+    envs = [json.loads((r.path / "env.json").read_text()) for r in runs if (r.path / "env.json").exists()]
+    kinds = sorted({f"{e.get('device_kind', e.get('backend'))} ({e.get('backend')})" for e in envs})
+    total = sum(float(r.metrics.get("total_seconds", 0.0)) for r in runs)
+    shas = sorted({str(e.get("git_sha"))[:8] for e in envs})
+    return (f"{len(runs)} jobs on {', '.join(kinds) or 'unknown device'}; "
+            f"{total / 60:.1f} min of job time in all (commit {', '.join(shas)})")
+
+
+def put_in_readme(readme: Path, name: str, body: str) -> None:
+    """Replace the block between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` (append if absent)."""
+    from inrjax.io.atomic import write_text
+
+    text = readme.read_text() if readme.exists() else "# Experiments\n"
+    begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
+    block = f"{begin}\n{body.strip()}\n{end}"
+    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
+    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + f"\n\n{block}\n"
+    write_text(readme, text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("kind", choices=("table1", "ablation", "no_compensation"))
+    ap.add_argument("runs", nargs="+", help="run or multirun directories")
+    ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
+    ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
+    ap.add_argument("--readme", type=Path, help="write the table into this README, between its markers")
+    ap.add_argument("--name", help="README block name (default: the kind, or the experiment name)")
+    ap.add_argument("--command", default="", help="the command that made the runs, quoted in the README")
+    a = ap.parse_args(argv)
+    runs = find_runs(*a.runs)
+    if a.kind == "table1":
+        nc = find_runs(*a.no_comp) if a.no_comp else []
+        body = (f"{paper_layout(runs)}\n\n{table1(runs)}\n\nFindings (issue 7 acceptance):\n\n"
+                f"{findings_markdown(findings(runs, nc))}")
+    elif a.kind == "no_compensation":
+        body = no_compensation_table(runs, find_runs(*a.table1) if a.table1 else [])
+    else:
+        body = ablation_table(runs)
+    facts = run_facts(runs)
+    if a.command:
+        body = f"`{a.command}`\n\n{facts}\n\n{body}"
+    else:
+        body = f"{facts}\n\n{body}"
+    print(body)
+    if a.readme:
+        name = a.name or (runs[0].config.get("experiment") if a.kind == "ablation" else a.kind)
+        put_in_readme(a.readme, name, body)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Every experiment runs at debug=tiny; tables and figures are built from the results files alone.
+
+``table1`` runs as a real Hydra multirun (subprocess, all four cells); every other experiment
+runs its first grid point in-process on the same cached sweeps, so the whole file takes about
+a minute and a half on two cores.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from experiments import tables
+from experiments.results import find_runs
+from inrjax import config as config_lib
+from inrjax import pipeline
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIGS = REPO / "configs"
+EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
+config_lib.register()
+TINY = ["debug=tiny", "progress=false", "sampling.write_nifti=false", "sampling.write_mha=false",
+        "data.save_sweep=false"]
+
+
+@pytest.fixture(scope="module")
+def table1_dir(tmp_path_factory):
+    """The table1 multirun at debug=tiny (4 jobs), its sweeps cached for the other experiments."""
+    root = tmp_path_factory.mktemp("exp")
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "PYTHONPATH": str(REPO)}
+    r = subprocess.run([sys.executable, "-m", "inrjax", "-m", "experiment=table1", *TINY,
+                        f"cache_dir={root}/cache", f"hydra.sweep.dir={root}/table1"],
+                       cwd=root, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-4000:]
+    return root
+
+
+def first_grid_point(experiment: str) -> list[str]:
+    """Overrides for the first value of each key the experiment's sweeper varies."""
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"experiment={experiment}"], return_hydra_config=True)
+    params = cfg.hydra.sweeper.params or {}
+    return [f"{k}={str(v).split(',')[0]}" for k, v in params.items()]
+
+
+def test_table1_multirun_gives_every_cell(table1_dir):
+    runs = find_runs(table1_dir / "table1")
+    assert sorted((r.volunteer, r.scan) for r in runs) == [
+        ("v1", "breath_hold"), ("v1", "free"), ("v2", "breath_hold"), ("v2", "free")]
+    for r in runs:
+        assert r.filter == ("button" if r.scan == "breath_hold" else "exhale")
+        with np.load(r.path / "selection.npz") as z:
+            kept = z["train_mask"]
+        assert kept.sum() == r.metrics["train_frames"] > 0
+        assert set(r.metrics["methods"]) == {"inr", "compounding"}
+    # breath-hold: every third kept frame trains
+    hold = [r for r in runs if r.scan == "breath_hold"][0]
+    assert hold.metrics["train_frames"] == int(np.ceil(hold.metrics["frames"] / 3))
+    body = tables.table1(runs)
+    assert body.count("\n") == 1 + 2 * len(runs)  # header, rule, one row per (cell, method)
+    for r in runs:  # the table shows what metrics.json holds, not retyped numbers
+        v = r.method("inr").get("laplacian_mean_mm")
+        assert v is None or f"{v:.3f}" in body
+    assert len(tables.findings(runs)) >= len(runs)
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e != "table1"])
+def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
+    overrides = [f"experiment={experiment}", *first_grid_point(experiment), *TINY,
+                 f"cache_dir={table1_dir}/cache"]
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
+    assert cfg.experiment == experiment
+    m = pipeline.run(cfg, tmp_path)
+    assert m["train_frames"] > 0 and "inr" in m["methods"]
+    if cfg.seeds > 1:  # seeds vmapped in one job: the INR's numbers are a mean with a spread
+        assert len(m["inr_seeds"]) == cfg.seeds and m["methods"]["inr"]["seeds"] == cfg.seeds
+        vals = [s["laplacian_mean_mm"] for s in m["inr_seeds"] if "laplacian_mean_mm" in s]
+        if vals:  # a tiny fit may not reach p = 0.5 anywhere (then its seeds report mesh errors)
+            assert m["methods"]["inr"]["laplacian_mean_mm"] == pytest.approx(np.mean(vals))
+        assert m["methods"]["inr"]["failed_seeds"] == cfg.seeds - len(vals)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["methods"].keys() == m["methods"].keys()
+
+
+def test_readme_block_and_figures_from_results(table1_dir, tmp_path):
+    from experiments.figures import bars, renders, trajectory
+
+    readme = tmp_path / "README.md"
+    readme.write_text("# Experiments\n\nintro\n\n<!-- BEGIN table1 -->\nold\n<!-- END table1 -->\n\ntail\n")
+    assert tables.main(["table1", str(table1_dir / "table1"), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert "old" not in text and "intro" in text and "tail" in text and "| V1 |" in text
+    for mod, name in ((trajectory, "traj.png"), (renders, "renders.png"), (bars, "bars.png")):
+        mod.main([str(table1_dir / "table1"), "--out", str(tmp_path / name)])
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_missing_results_are_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such results directory"):
+        find_runs(tmp_path / "nope")
+    with pytest.raises(FileNotFoundError, match="no finished run"):
+        find_runs(tmp_path)
