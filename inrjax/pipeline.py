@@ -86,7 +86,10 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
     mode = preset.breathing.mode
 
     def roll():
-        return rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name, "mode": mode})[0]
+        # host loop on every backend: one compiled frame step serves any n_frames (a breath-hold
+        # scan is longer) and every volunteer; one sweep gains nothing from a whole-scan program
+        return rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name, "mode": mode},
+                                     host_loop=True)[0]
 
     from inrjax.data.cache import cache_key, cached_sweep, source_digest
 

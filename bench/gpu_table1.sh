@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Issue 7 item 4 on the device tool: table1 with the paper preset (GPU fit), then the sim benches
+# of issues 3/4. Meshes here are marching cubes (no pymeshlab wheel on the GPU machine); the
+# paper meshing is redone on the CPU from the returned fields:
+#   python -m experiments.rescore <dir> -- mesh.method=paper baseline.mesh_method=cubes
+#   VOLS=v1 bash bench/gpu_table1.sh       (OUT set by the device tool)
+set -u
+OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; T1_LIMIT=${T1_LIMIT:-420}
+mkdir -p "$OUT"
+export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
+nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv | tee "$OUT/gpu.txt"
+t0=$SECONDS
+timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" mesh=cubes \
+  baseline.mesh_method=cubes progress=false checkpoint=false sampling.write_nifti=false sampling.write_mha=false \
+  data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/table1_paper" ${EXTRA:-} > "$OUT/table1_paper.log" 2>&1
+echo "table1_paper rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
+grep -v warp "$OUT/table1_paper.log" | grep -E "^\s+(fit_seconds|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
+tar czf "$OUT/table1_paper.tgz" --exclude=checkpoints -C "$OUT" table1_paper && rm -rf "$OUT/table1_paper"
+if [ "${SIM_BENCH:-1}" = 1 ]; then
+  (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
+  (timeout 120 python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_throughput.txt")
+fi
+cat "$OUT/stages.txt"
