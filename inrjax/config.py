@@ -98,12 +98,14 @@ class BreathingConfig:
 class QcConfig:
     """Segmentation quality check (paper Sec. II-C): largest component + radius against a
     reference: ``causal`` (the paper's moving average of previous good slices) or ``centred``
-    (median of the neighbouring slices on both sides; follows aneurysm growth)."""
+    (median of the neighbouring slices on both sides; follows aneurysm growth), which also
+    flags an aorta centroid more than ``max_shift_rel`` reference radii from its neighbours'."""
 
     enabled: bool = True
     max_rel_change: float = 0.25
     window: int = 5
     reference: str = "centred"
+    max_shift_rel: float = 0.5
 
 
 @dataclass

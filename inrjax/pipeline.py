@@ -196,7 +196,7 @@ def quality_check(cfg: Config, sweep: Sweep, train_mask: np.ndarray) -> tuple[np
 
     r = segmentation_qc(sweep.labels, calibration.pixel_spacing_mm(sweep.geometry),
                         max_rel_change=cfg.qc.max_rel_change, window=cfg.qc.window, slice_mask=train_mask,
-                        reference=cfg.qc.reference)
+                        reference=cfg.qc.reference, max_shift_rel=cfg.qc.max_shift_rel)
     return r.labels, r.weight, {"qc_flagged": int((r.flagged & train_mask).sum())}
 
 
@@ -451,13 +451,13 @@ def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray
 
 def write_fields(path: Path, grid: Grid, inr_probs: list[np.ndarray], compounded: np.ndarray | None,
                  covered: np.ndarray) -> None:
-    """``fields.npz``: the grid, each seed's INR label probability, compounding's, the coverage (float16)."""
+    """``fields.npz``: the grid, each seed's INR label probability, compounding's, the coverage."""
     from inrjax.io.atomic import atomic_path
 
     arrays = {"origin_mm": np.asarray(grid.origin_mm), "spacing_mm": np.asarray(grid.spacing_mm),
-              "inr": np.stack(inr_probs).astype(np.float16), "coverage": covered.astype(bool)}
+              "inr": np.stack(inr_probs).astype(np.float32), "coverage": covered.astype(bool)}
     if compounded is not None:
-        arrays["compounding"] = compounded.astype(np.float16)
+        arrays["compounding"] = compounded.astype(np.float32)
     with atomic_path(path) as tmp:
         np.savez_compressed(tmp, **arrays)
 

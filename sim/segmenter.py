@@ -81,6 +81,18 @@ def approx_sdf_px(mask: jax.Array, scale_px: float) -> jax.Array:
     return scale_px * jax.scipy.special.ndtri(jnp.clip(soft, 1e-4, 1.0 - 1e-4))
 
 
+def level_to_area(d: jax.Array, area_px: jax.Array) -> jax.Array:
+    """``d [H, W]`` shifted so that exactly its ``area_px`` largest pixels are > 0.
+
+    The blurred mask's 0.5 level lies inside a convex boundary (by about ``s^2 / 2R`` px: a
+    20 % area loss for a 9 px radius at ``s = 4``); re-levelling keeps the unshifted mask at
+    the true area, so under/over-segmentation and jitter move the boundary about the truth.
+    """
+    ranked = jnp.sort(d.ravel())[::-1]
+    k = jnp.clip(area_px.astype(jnp.int32), 1, ranked.size - 1)
+    return d - 0.5 * (ranked[k - 1] + ranked[k])
+
+
 def _false_positive(mask, image, key, cfg: SegmenterConfig, d_true):
     """``[H, W]`` bool blob on the darkest round region away from the true mask."""
     H, W = image.shape
@@ -114,7 +126,7 @@ def segment_with_info(label_true, image, key, cfg: SegmenterConfig, motion_speed
     over = (u >= p_under) & (u < p_under + p_over)
     fp = jax.random.uniform(k[2]) < rate(cfg.fp_rate)
 
-    d = approx_sdf_px(truth, cfg.sdf_scale_px)
+    d = level_to_area(approx_sdf_px(truth, cfg.sdf_scale_px), truth.sum())
     shift = jnp.where(under, jax.random.uniform(k[3], (), jnp.float32, *cfg.under_px), 0.0)
     shift = shift - jnp.where(over, jax.random.uniform(k[4], (), jnp.float32, *cfg.over_px), 0.0)
     if cfg.jitter_px > 0:

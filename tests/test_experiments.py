@@ -108,3 +108,23 @@ def test_missing_results_are_named(tmp_path):
         find_runs(tmp_path / "nope")
     with pytest.raises(FileNotFoundError, match="no finished run"):
         find_runs(tmp_path)
+
+
+def test_rescore_remeshes_from_saved_fields(table1_dir, tmp_path):
+    import shutil
+
+    from experiments import rescore
+
+    run = find_runs(table1_dir / "table1")[0]
+    d = tmp_path / "run"
+    shutil.copytree(run.path, d)
+    before = json.loads((d / "metrics.json").read_text())
+    after = rescore.rescore(d, ["mesh.method=cubes", "baseline.mesh_method=cubes"])
+    assert after["methods_before_rescore"] == before["methods"]
+    assert after["methods"]["compounding"]["mesh_method"] == "cubes"
+    # compounding was meshed by cubes before too: the same volume gives the same numbers
+    assert after["methods"]["compounding"]["laplacian_mean_mm"] == pytest.approx(
+        before["methods"]["compounding"]["laplacian_mean_mm"], rel=1e-6)
+    assert json.loads((d / "config.json").read_text())["mesh"]["method"] == "cubes"
+    with pytest.raises(ValueError, match="unknown key"):
+        rescore.rescore(d, ["mesh.not_a_key=1"])

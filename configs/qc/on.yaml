@@ -6,3 +6,4 @@ enabled: true
 max_rel_change: 0.25
 window: 5
 reference: centred
+max_shift_rel: 0.5   # centred only: also flag an aorta centroid > 0.5 radii from its neighbours'

@@ -7,6 +7,10 @@ average over the previous *good* slices; a slice whose radius departs from that
 average by more than ``max_rel_change`` is flagged. A flagged slice gets semantic
 weight 0 (the cross-entropy term is switched off for it) while its intensity loss
 stays. Empty slices (no aorta) are flagged too.
+
+Beyond the paper, the ``centred`` reference also checks position: when the segmenter drops
+the aorta but marks a look-alike (the IVC) of the same size, the largest component is the
+look-alike and its radius passes; its centroid, far from the neighbouring slices', does not.
 """
 
 from __future__ import annotations
@@ -55,6 +59,16 @@ def largest_component(mask: np.ndarray, connectivity: int = 2) -> np.ndarray:
     return lab == int(np.argmax(sizes))
 
 
+def image_centroids_mm(masks: np.ndarray, pixel_spacing_mm: tuple[float, float]) -> np.ndarray:
+    """``[N, 2]`` centroid (column, row) of each ``[N, H, W]`` bool mask in image-plane mm (NaN if empty)."""
+    n, h, w = masks.shape
+    count = masks.reshape(n, -1).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        col = (masks.sum(axis=1) * np.arange(w)).sum(axis=1) / count
+        row = (masks.sum(axis=2) * np.arange(h)).sum(axis=1) / count
+    return np.stack([col * pixel_spacing_mm[0], row * pixel_spacing_mm[1]], axis=1)
+
+
 def clean_labels(labels: np.ndarray, connectivity: int = 2) -> np.ndarray:
     """``[N, H, W]`` int32: per slice and per foreground class, only the largest component."""
     labels = np.asarray(labels)
@@ -77,6 +91,7 @@ def segmentation_qc(
     connectivity: int = 2,
     slice_mask: np.ndarray | None = None,
     reference: str = "centred",
+    max_shift_rel: float = 0.5,
 ) -> QCResult:
     """Largest component per slice, radius moving average, flag departures (paper Sec. II-C).
 
@@ -96,6 +111,9 @@ def segmentation_qc(
         aneurysm widens faster than ``max_rel_change`` per window, every later slice is flagged
         (seen on simulated AAA sweeps: 36 of 81 exhale slices); a centred median follows
         smooth growth and still rejects a slice that departs from both of its sides.
+      max_shift_rel: ``centred`` only: also flag a slice whose aorta centroid (in the image
+        plane) lies more than ``max_shift_rel * r_ref`` from the median centroid of the same
+        neighbours (0: no position check).
     Returns:
       :class:`QCResult`.
     Raises:
@@ -125,12 +143,16 @@ def segmentation_qc(
 
     if reference == "centred":
         idx = np.flatnonzero(present)
+        centre = image_centroids_mm(clean == aorta_class, (sx, sz))
         flagged = np.ones(n, bool)
         ref_mm = np.full(n, np.nan)
         for k, i in enumerate(idx):
             nb = np.r_[idx[max(0, k - window):k], idx[k + 1:k + 1 + window]]
             ref_mm[i] = float(np.median(radius[nb])) if len(nb) else radius[i]
             flagged[i] = abs(radius[i] - ref_mm[i]) > max_rel_change * ref_mm[i]
+            if max_shift_rel > 0 and len(nb):
+                shift = np.linalg.norm(centre[i] - np.median(centre[nb], axis=0))
+                flagged[i] |= shift > max_shift_rel * ref_mm[i]
         return QCResult(labels=clean, weight=(~flagged).astype(np.float32), flagged=flagged,
                         radius_mm=radius, reference_mm=ref_mm)
     if reference != "causal":

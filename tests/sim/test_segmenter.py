@@ -78,3 +78,17 @@ def test_jitter_moves_boundary_a_little():
     t = np.asarray(lab)
     diff = (m != t).sum()
     assert 0 < diff < 0.5 * t.sum()
+
+
+@pytest.mark.parametrize("radius_px", [9, 15])
+def test_jitter_keeps_the_true_area(radius_px):
+    """Zero-mean boundary jitter must not shrink a convex mask (the blurred mask's 0.5 level
+    lies inside it by ~ s^2 / 2R px: 20 % of the area of a 9 px disk before re-levelling).
+    One draw moves the whole boundary coherently (+-20 %), so the mean is over 48 draws."""
+    yy, xx = np.mgrid[0:96, 0:96]
+    lab = jnp.asarray(((yy - 48) ** 2 + (xx - 45) ** 2 <= radius_px**2).astype(np.int32))
+    cfg = sg.SegmenterConfig(jitter_px=0.5)
+    img = jnp.ones((96, 96), jnp.float32)
+    keys = jax.random.split(jax.random.PRNGKey(0), 48)
+    areas = jax.jit(jax.vmap(lambda k: sg.segment(lab, img, k, cfg).sum()))(keys)
+    assert abs(float(np.mean(areas)) / float(lab.sum()) - 1.0) < 0.04
