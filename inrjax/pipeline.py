@@ -76,24 +76,20 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    from sim import phantom, robot, rollout
+    from sim import robot, rollout, volunteers
 
-    preset = phantom.Preset.from_dict(dict(cfg.volunteer or {"name": "v1"})) if cfg.volunteer else phantom.v1()
-    vol, breath = preset.build()
+    v = volunteers.build(cfg.volunteer)  # parametric preset or CT label map
     sim_cfg = dict(cfg.sim or {})
     rcfg = rollout.RolloutConfig.from_dict(sim_cfg)
-    key = jax.random.fold_in(jax.random.PRNGKey(preset.seed), 2)
-    sweep, _ = rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name})
+    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
+    sweep, _ = rollout.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={"volunteer": v.name})
     patient_T_W = np.linalg.inv(robot.W_T_PATIENT_MM)
 
     def sdf(points_w):
         pts = np.asarray(points_w, np.float64)
-        flat = (pts.reshape(-1, 3) @ patient_T_W[:3, :3].T + patient_T_W[:3, 3]).astype(np.float32)
-        out = np.concatenate([np.asarray(phantom.aorta_sdf(vol, jnp.asarray(flat[i:i + 262144])))
-                              for i in range(0, len(flat), 262144)])
-        return out.reshape(pts.shape[:-1])
+        return v.sdf(pts @ patient_T_W[:3, :3].T + patient_T_W[:3, 3])
 
-    return sweep.validate(), Truth(phantom=vol, sdf=sdf, max_diameter_mm=float(phantom.true_max_diameter_mm(vol)))
+    return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm)
 
 
 def model_config(cfg: Config, num_classes: int) -> ModelConfig:

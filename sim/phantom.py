@@ -324,8 +324,22 @@ def _smin(a, b, k):
     return jnp.minimum(a, b) - h * h * k * 0.25
 
 
+def _labelmap(vol):
+    """:mod:`sim.labelmap` when ``vol`` is a :class:`sim.labelmap.LabelMapVolunteer` (a
+    volunteer from a CT label map, same queries on grids), ``None`` for a parametric one."""
+    if isinstance(vol, Volunteer):
+        return None
+    from sim import labelmap
+
+    if not isinstance(vol, labelmap.LabelMapVolunteer):
+        raise TypeError(f"not a volunteer: {type(vol).__name__}")
+    return labelmap
+
+
 def aorta_sdf(vol: Volunteer, p_mm) -> jax.Array:
     """Signed distance (mm, < 0 inside) to the aorta's outer wall at rest points ``p [..., 3]``."""
+    if (lm := _labelmap(vol)) is not None:
+        return lm.aorta_sdf(vol, p_mm)
     p = jnp.asarray(p_mm, jnp.float32)
     d = _tube_sdf(p, vol.aorta_nodes, vol.aorta_radius)
     il = _smin(_tube_sdf(p, vol.iliac_nodes[0], vol.iliac_radius[0]),
@@ -364,6 +378,8 @@ def _spine_fields(vol: Volunteer, p):
 
 def skin_z(vol: Volunteer, x_mm, y_mm) -> jax.Array:
     """Skin height z (mm) at rest above ``(x, y)``; broadcasts."""
+    if (lm := _labelmap(vol)) is not None:
+        return lm.skin_z(vol, x_mm, y_mm)
     return _skin_z(vol.belly, jnp.asarray(x_mm, jnp.float32), jnp.asarray(y_mm, jnp.float32))
 
 
@@ -374,6 +390,8 @@ def classify(vol: Volunteer, p_anatomy, depth_mm, aorta_sd=None) -> jax.Array:
     The wall layers are a function of the depth alone; internal structures of the rest
     anatomy override them (aorta > vertebra > IVC > gas > psoas > layers).
     """
+    if (lm := _labelmap(vol)) is not None:
+        return lm.classify(vol, p_anatomy, depth_mm, aorta_sd)
     p = jnp.asarray(p_anatomy, jnp.float32)
     d = jnp.asarray(depth_mm, jnp.float32)
     t_skin, t_fat, t_mus = vol.layers[0], vol.layers[1], vol.layers[2]
@@ -429,6 +447,8 @@ def vertebra_centres_y(vol: Volunteer, n: int = 8) -> jax.Array:
 
 def true_max_diameter_mm(vol: Volunteer) -> jax.Array:
     """``[]`` maximum outer-wall diameter of the aorta (iliacs excluded), mm."""
+    if (lm := _labelmap(vol)) is not None:
+        return lm.true_max_diameter_mm(vol)
     return 2.0 * jnp.max(vol.aorta_radius)
 
 
@@ -440,8 +460,11 @@ def ground_truth_mesh(vol: Volunteer, spacing_mm: float = 1.0, chunk: int = 3276
       spacing_mm: grid spacing; vertices lie within ~spacing^2 / (8 r) of the zero set.
       chunk: points per compiled sdf call.
     Returns:
-      :class:`inrjax.types.Mesh` in rest patient-frame mm, faces outward (CCW).
+      :class:`inrjax.types.Mesh` in rest patient-frame mm, faces outward (CCW). A label-map
+      volunteer is meshed on its own sdf grid (``spacing_mm`` and ``chunk`` unused).
     """
+    if (lm := _labelmap(vol)) is not None:
+        return lm.ground_truth_mesh(vol)
     import trimesh
     from skimage import measure
 
