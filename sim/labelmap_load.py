@@ -281,13 +281,18 @@ def fill_and_smooth(heights: np.ndarray, step: float, sigma_mm: float) -> np.nda
 
 
 def largest_component(mask: np.ndarray) -> np.ndarray:
-    """The largest 26-connected component of a boolean mask."""
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3, 3)))
+    """The largest 26-connected component of a non-empty boolean mask (labelled within its
+    bounding box: a whole CT's worth of int32 labels would cost gigabytes)."""
+    lo, hi = _index_bbox(mask)
+    box = tuple(slice(a, b + 1) for a, b in zip(lo, hi))
+    lab, n = ndimage.label(mask[box], structure=np.ones((3, 3, 3)))
     if n <= 1:
         return mask
     sizes = np.bincount(lab.ravel())[1:]
     log.info("label map: aorta has %d components; keeping the largest (%d of %d voxels)", n, sizes.max(), sizes.sum())
-    return lab == (1 + int(np.argmax(sizes)))
+    out = np.zeros_like(mask)
+    out[box] = lab == (1 + int(np.argmax(sizes)))
+    return out
 
 
 def aorta_sdf_grid(aorta: np.ndarray, voxel_T_patient: np.ndarray, spacing: np.ndarray, step: float,
@@ -350,25 +355,31 @@ def distance_to_level(occ: np.ndarray, step: float, level: float = 0.5, blur_mm:
         cross = inside[tuple(a)] != inside[tuple(b)]
         edge[tuple(a)] |= cross
         edge[tuple(b)] |= cross
-    g = np.stack(np.gradient(occ, step), -1)[edge]
+    grad = np.gradient(occ, step)
+    g = np.stack([gi[edge] for gi in grad], -1)
     gn = np.maximum(np.linalg.norm(g, axis=-1), 1e-6)  # 1e-6 per mm: a flat spot keeps s finite
     s_edge = (level - occ[edge]) / gn
     n_edge = -g / gn[:, None]
     if blur_mm > 0:
         # A Gaussian blur moves the 0.5 level of a curved body inward by sigma^2 H (H: mean
         # curvature, 1/(2r) on a tube of radius r); H = div(n) / 2 of the outward normal field.
-        gg = np.stack(np.gradient(occ, step), 0)
-        nf = -gg / np.maximum(np.linalg.norm(gg, axis=0), 1e-6)
-        div = sum(np.gradient(nf[i], step, axis=i) for i in range(3))
+        norm = np.maximum(np.sqrt(sum(gi * gi for gi in grad)), 1e-6)
+        div = sum(np.gradient(-grad[i] / norm, step, axis=i) for i in range(3))
         s_edge = s_edge - blur_mm**2 * 0.5 * div[edge]
-    # index of each edge point in the packed arrays, then nearest edge point of every point
+    del grad
+    # index of each edge point in the packed arrays, then the nearest edge point of every point
     slot = np.full(occ.shape, -1, np.int64)
     slot[edge] = np.arange(int(edge.sum()))
     near = ndimage.distance_transform_edt(~edge, return_distances=False, return_indices=True)
-    q = slot[tuple(near)]
-    offset = (near - np.indices(occ.shape)).transpose(1, 2, 3, 0) * (-step)  # p - q, mm
-    sdf = s_edge[q] + np.einsum("...i,...i->...", offset, n_edge[q])
-    return ndimage.gaussian_filter(sdf.astype(np.float32), 1.0, mode="nearest")
+    sdf = np.empty(occ.shape, np.float32)
+    grid = [np.arange(k).reshape([-1 if a == i else 1 for a in range(3)]) for i, k in enumerate(occ.shape)]
+    for i0 in range(0, occ.shape[0], 16):  # in x-slabs: bounded memory on large grids
+        sl = slice(i0, i0 + 16)
+        nq = near[:, sl]
+        q = slot[nq[0], nq[1], nq[2]]
+        p_minus_q = [(grid[a][sl] if a == 0 else grid[a]) - nq[a] for a in range(3)]  # voxels
+        sdf[sl] = s_edge[q] + step * sum(p_minus_q[a] * n_edge[q, a] for a in range(3))
+    return ndimage.gaussian_filter(sdf, 1.0, mode="nearest")
 
 
 def _resample_polyline(points: np.ndarray, n: int) -> np.ndarray:

@@ -23,6 +23,12 @@ consecutive centreline nodes (exact distance for each cone) smoothly joined to t
 :func:`ground_truth_mesh` is marching cubes of that same function, so they agree to the
 meshing error. Label 1 in images is ``aorta_sdf < 0`` (wall included: the outer wall is
 the boundary a segmentation traces and the one AAA diameters are measured on).
+
+A volunteer from a CT label map (:class:`sim.labelmap.LabelMapVolunteer`, built by
+:mod:`sim.labelmap_load`) answers the same queries: ``aorta_sdf``, ``classify``,
+``tissue_at``, ``skin_z``, ``true_max_diameter_mm`` and ``ground_truth_mesh`` dispatch on
+the pytree's type; ``echo_texture``, ``aorta_centreline`` and ``aorta_start_end`` read
+fields both types share.
 """
 
 from __future__ import annotations

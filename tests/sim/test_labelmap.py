@@ -1,6 +1,7 @@
 """Volunteer from a CT label map: a tube of known radius in a box body, written here as an
 oblique, flipped, anisotropic NIfTI; sdf and diameter against the analytic tube, skin and
-tissue classes, error messages, and a tiny robotic sweep that reconstructs (~60 s)."""
+tissue classes, error messages, a B-mode frame (~30 s in all), and (``slow``, ~2 min) a tiny
+robotic sweep that reconstructs."""
 
 from __future__ import annotations
 
@@ -233,12 +234,33 @@ def test_config_file_builds_a_label_map_volunteer(setup):
     assert float(setup.breath.period_s) == 4.0  # the yaml's breathing block
 
 
-# ----------------------------------------------------------------------------- sweep + reconstruction
+# ----------------------------------------------------------------------------- imaging, sweep + reconstruction
 
 
+def test_bmode_frame_over_the_tube(vol, setup):
+    """The jitted B-mode simulator takes the label-map pytree: a transverse frame above the
+    tube shows its cross-section in the label and a dark lumen in the image."""
+    from inrjax.data import calibration
+    from sim import ultrasound as us
+
+    cfg = us.UltrasoundConfig(width_px=96, height_px=96, n_lines=64, n_samples=256)
+    c = scene_to_patient(vol, [[AXIS_XZ[0], 0.0, AXIS_XZ[1]]])[0]
+    pose = us.probe_pose_down(c[0], c[1], ph.skin_z(vol, c[0], c[1]))
+    image, label = jax.jit(us.make_simulator(cfg))(vol, setup.breath, pose, 0.0, jax.random.PRNGKey(0))
+    image, label = np.asarray(image), np.asarray(label)
+    sx, sy = calibration.pixel_spacing_mm(cfg.geometry())
+    assert label.sum() * sx * sy == pytest.approx(np.pi * R_MM**2, rel=0.25)
+    pts = us.pixel_points_probe(cfg) @ np.asarray(pose)[:3, :3].T + np.asarray(pose)[:3, 3]
+    sd = np.asarray(ph.aorta_sdf(vol, pts))
+    lumen, around = sd < -5.0, (image > 0) & (sd > 5.0) & (sd < 15.0)
+    assert lumen.sum() > 10 and image[lumen].mean() < 0.6 * image[around].mean()  # anechoic blood
+
+
+@pytest.mark.slow
 def test_tiny_sweep_of_the_label_map_reconstructs(tmp_path, tube_map):
     """``pipeline.run(data=sim, volunteer=from_labelmap, debug=tiny)``: the robot finds and
-    follows the tube, and the INR's mesh lies on it."""
+    follows the tube, and the INR's mesh lies on it. ~2 min on 2 cores, nearly all of it
+    compiling the robot loop (init ~30 s, frame step ~50 s; 30 frames run in 2 s)."""
     from hydra import compose, initialize_config_dir
 
     from inrjax import config as config_lib
@@ -250,8 +272,10 @@ def test_tiny_sweep_of_the_label_map_reconstructs(tmp_path, tube_map):
     overrides = [
         "debug=tiny", "volunteer=from_labelmap", f"volunteer.path={tube_map}",
         "volunteer.labels={aorta: 1, body: 2, bone: [3]}", "breathing=none", "baseline=none", "checkpoint=false",
-        "sim.n_frames=30", "sim.start_offset_mm=10", "sim.servo.step_mm=1.0", "sim.ultrasound.width_px=32",
-        "sim.ultrasound.height_px=32", "sim.ultrasound.n_lines=16", "sim.ultrasound.n_samples=64",
+        "sim.n_frames=30", "sim.start_offset_mm=10", "sim.servo.step_mm=1.0",  # 3 s, 1 mm per frame
+        "sim.ultrasound.n_lines=16", "sim.ultrasound.n_samples=64",  # 48 x 48 images (debug=tiny)
+        # the jitter's 6 px blur erases a vessel only ~6 px across in these tiny images
+        "sim.segmenter.jitter_px=0",
     ]
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
@@ -259,7 +283,9 @@ def test_tiny_sweep_of_the_label_map_reconstructs(tmp_path, tube_map):
     sweep = load_sweep(tmp_path / "sweep.npz")
     assert sweep.num_frames >= 20 and sweep.labels.reshape(sweep.num_frames, -1).any(1).mean() > 0.8
     assert metrics["truth_max_diameter_mm"] == pytest.approx(2 * R_MM, abs=1.0)
+    assert sweep.trajectory[-1, 1] < sweep.trajectory[0, 1] - 20.0  # swept caudally along the tube
     inr = metrics["methods"]["inr"]
     assert "mesh_error" not in inr and inr["mesh_vertices"] > 100
+    assert inr["dice"] > 0.5 and inr["assd_mm"] < 3.0  # measured: 0.76, 1.8 mm (3 mm grid, 60 steps)
     assert (tmp_path / "mesh.ply").stat().st_size > 0
     assert json.loads((tmp_path / "metrics.json").read_text())["frames"] == sweep.num_frames
