@@ -213,13 +213,12 @@ def _index_mean(mask: np.ndarray) -> np.ndarray:
                      for ax in range(3)])
 
 
-def _sample_grid(volume: np.ndarray, voxel_T_patient: np.ndarray, axes, out: np.ndarray | None = None,
-                 slab: int = 8) -> np.ndarray:
+def _sample_grid(volume: np.ndarray, voxel_T_patient: np.ndarray, axes, slab: int = 8) -> np.ndarray:
     """Trilinear ``volume`` (0 outside) on the patient grid ``axes = (xs, ys, zs)`` (mm) ->
     ``[X, Y, Z]`` float32, in slabs of ``slab`` x-planes (bounded memory)."""
     xs, ys, zs = (np.asarray(a, np.float64) for a in axes)
     M, t = voxel_T_patient[:3, :3], voxel_T_patient[:3, 3]
-    out = np.empty((len(xs), len(ys), len(zs)), np.float32) if out is None else out
+    out = np.empty((len(xs), len(ys), len(zs)), np.float32)
     yz = M[:, 1, None, None] * ys[:, None] + M[:, 2, None, None] * zs[None, :] + t[:, None, None]  # [3, Y, Z]
     for i in range(0, len(xs), slab):
         c = M[:, 0, None, None, None] * xs[None, i:i + slab, None, None] + yz[:, None]  # [3, x, Y, Z]
@@ -330,7 +329,7 @@ def aorta_sdf_grid(aorta: np.ndarray, voxel_T_patient: np.ndarray, spacing: np.n
         raise ValueError(f"aorta sdf grid {tuple(shape)} at {step} mm is too large; raise volunteer.sdf_spacing_mm")
     occ = _sample_grid(occ_vox, crop_T_patient, [origin[i] + step * np.arange(shape[i]) for i in range(3)])
     if occ.max() < 0.5:
-        raise ValueError(f"the aorta vanishes when smoothed by {smooth_mm:.2g} mm: too small to scan")
+        raise ValueError(f"the aorta vanishes when smoothed by {smooth_mm:.2g} mm: it is too small to scan")
     return distance_to_level(occ, step, blur_mm=smooth_mm), origin
 
 
@@ -438,7 +437,10 @@ def load_volunteer(cfg: LabelMapConfig, key: jax.Array) -> lm.LabelMapVolunteer:
     step_z = float(spacing.min())  # the crossing is interpolated between samples
     tops, skin_origin = skin_heights(anything, voxel_T_patient, cfg.skin_spacing_mm, step_z)
     if not body_ids:  # no body outline in the map: a smooth dome over what is labelled
-        tops = fitted_skin(tops, skin_origin, cfg.skin_spacing_mm, cfg.fitted_wall_mm)
+        try:
+            tops = fitted_skin(tops, skin_origin, cfg.skin_spacing_mm, cfg.fitted_wall_mm)
+        except ValueError as e:
+            raise ValueError(f"{path}: {e}") from e
     skin = fill_and_smooth(tops, cfg.skin_spacing_mm, cfg.skin_smooth_mm)
     u = -skin_origin / cfg.skin_spacing_mm
     z0 = float(ndimage.map_coordinates(skin, u[:, None], order=1, mode="nearest")[0])
@@ -450,6 +452,9 @@ def load_volunteer(cfg: LabelMapConfig, key: jax.Array) -> lm.LabelMapVolunteer:
     try:
         sdf, sdf_origin = aorta_sdf_grid(aorta, voxel_T_patient, spacing, cfg.sdf_spacing_mm, smooth_mm,
                                          cfg.margin_mm)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from e
+    try:
         # Diameter and centreline on a grid of about 1 mm (as accurate here, 4-8x fewer sections' edges).
         k = max(1, int(round(1.0 / cfg.sdf_spacing_mm)))
         diam = max_diameter(lm.mesh_from_sdf(sdf[::k, ::k, ::k], sdf_origin, k * cfg.sdf_spacing_mm))
