@@ -76,24 +76,26 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    from sim import phantom, robot, rollout
+    from sim import robot, rollout, volunteers
 
-    preset = phantom.Preset.from_dict(dict(cfg.volunteer or {"name": "v1"})) if cfg.volunteer else phantom.v1()
-    vol, breath = preset.build()
+    v = volunteers.build(cfg.volunteer)  # parametric preset or CT label map
     sim_cfg = dict(cfg.sim or {})
     rcfg = rollout.RolloutConfig.from_dict(sim_cfg)
-    key = jax.random.fold_in(jax.random.PRNGKey(preset.seed), 2)
-    mode = preset.breathing.mode
+    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
+    mode = (dict(cfg.volunteer or {}).get("breathing") or {}).get("mode", "free")
 
     def roll():
         # host loop on every backend: one compiled frame step serves any n_frames (a breath-hold
         # scan is longer) and every volunteer; one sweep gains nothing from a whole-scan program
-        return rollout.rollout_sweep(rcfg, vol, breath, key, metadata={"volunteer": preset.name, "mode": mode},
+        return rollout.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={"volunteer": v.name, "mode": mode},
                                      host_loop=True)[0]
 
-    from inrjax.data.cache import cache_key, cached_sweep, source_digest
+    from inrjax.data.cache import cache_key, cached_sweep, file_digest, source_digest
 
-    ckey = cache_key({"volunteer": cfg.volunteer, "sim": sim_cfg}, source_digest(Path(rollout.__file__).parent))
+    inputs = {"volunteer": cfg.volunteer, "sim": sim_cfg}
+    if (cfg.volunteer or {}).get("path"):  # a label map: its bytes, not just its name
+        inputs["volunteer_file"] = file_digest(cfg.volunteer["path"])
+    ckey = cache_key(inputs, source_digest(Path(rollout.__file__).parent))
     sweep, hit = cached_sweep(cfg.cache_dir, ckey, roll)
     if hit:
         log.info("simulated sweep from the cache (%s)", ckey)
@@ -101,12 +103,9 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
 
     def sdf(points_w):
         pts = np.asarray(points_w, np.float64)
-        flat = (pts.reshape(-1, 3) @ patient_T_W[:3, :3].T + patient_T_W[:3, 3]).astype(np.float32)
-        out = np.concatenate([np.asarray(phantom.aorta_sdf(vol, jnp.asarray(flat[i:i + 262144])))
-                              for i in range(0, len(flat), 262144)])
-        return out.reshape(pts.shape[:-1])
+        return v.sdf(pts @ patient_T_W[:3, :3].T + patient_T_W[:3, 3])
 
-    return sweep.validate(), Truth(phantom=vol, sdf=sdf, max_diameter_mm=float(phantom.true_max_diameter_mm(vol)))
+    return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm)
 
 
 def model_config(cfg: Config, num_classes: int) -> ModelConfig:

@@ -31,6 +31,15 @@ def source_digest(package_dir: str | Path) -> str:
     return h.hexdigest()
 
 
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def cache_key(inputs: dict[str, Any], code_digest: str) -> str:
     """Hex key of ``inputs`` (JSON-serialisable) and the simulator's code digest."""
     blob = json.dumps(inputs, sort_keys=True, default=str).encode() + code_digest.encode()
