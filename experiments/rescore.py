@@ -28,18 +28,24 @@ from inrjax.types import Mesh
 
 
 def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
-    """``key.sub=value`` strings (values parsed as YAML) applied to a nested dict, in place."""
+    """``key.sub=value`` strings (values parsed as YAML) applied to a nested dict, in place.
+
+    A key may be one the run's config predates, if today's schema has it.
+    """
+    from inrjax.config import Config
+
+    schema = as_dict(Config())
     for o in overrides:
         key, sep, value = o.partition("=")
         if not sep:
             raise ValueError(f"override {o!r}: expected key=value")
-        node = cfg
+        node, known = cfg, schema
         *parents, leaf = key.split(".")
         for k in parents:
             if not isinstance(node.get(k), dict):
                 raise ValueError(f"override {o!r}: {k!r} is not a config section")
-            node = node[k]
-        if leaf not in node:
+            node, known = node[k], (known or {}).get(k) if isinstance(known, dict) else None
+        if leaf not in node and not (isinstance(known, dict) and leaf in known):
             raise ValueError(f"override {o!r}: unknown key {leaf!r}")
         node[leaf] = yaml.safe_load(value)
     return cfg

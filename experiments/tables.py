@@ -201,9 +201,11 @@ def main(argv: list[str] | None = None) -> int:
         body = f"`{a.command}`\n\n{facts}\n\n{body}"
     else:
         body = f"{facts}\n\n{body}"
+    name = a.name or (runs[0].config.get("experiment") if a.kind == "ablation" else a.kind)
+    if a.kind == "ablation":
+        body = f"### {name}\n\n{body}"
     print(body)
     if a.readme:
-        name = a.name or (runs[0].config.get("experiment") if a.kind == "ablation" else a.kind)
         put_in_readme(a.readme, name, body)
     return 0
 

@@ -139,6 +139,7 @@ class MetricsConfig:
 
     n_samples: int = 20000
     dice_spacing_mm: float = 1.0
+    roughness_end_margin_mm: float = 2.0  # roughness of the wall: caps at the sweep's ends left out
 
 
 @dataclass

@@ -260,7 +260,7 @@ def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth_diameter_mm: f
     from inrjax.metrics.roughness import roughness
     from inrjax.metrics.surface import accuracy
 
-    out = dict(roughness(mesh, reference=truth_mesh))
+    out = dict(roughness(mesh, reference=truth_mesh, end_axis=1, end_margin_mm=cfg.metrics.roughness_end_margin_mm))
     if truth_mesh is not None:
         out.update(accuracy(mesh, truth_mesh, n_samples=cfg.metrics.n_samples,
                             dice_spacing_mm=cfg.metrics.dice_spacing_mm))

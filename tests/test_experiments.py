@@ -128,3 +128,17 @@ def test_rescore_remeshes_from_saved_fields(table1_dir, tmp_path):
     assert json.loads((d / "config.json").read_text())["mesh"]["method"] == "cubes"
     with pytest.raises(ValueError, match="unknown key"):
         rescore.rescore(d, ["mesh.not_a_key=1"])
+
+
+def test_report_rebuilds_readme_and_figures(table1_dir, tmp_path):
+    from experiments import report
+
+    import shutil
+
+    shutil.copytree(table1_dir / "table1", tmp_path / "mr" / "table1" / "run")
+    readme = tmp_path / "README.md"
+    assert report.main(["--root", str(tmp_path / "mr"), "--readme", str(readme),
+                        "--figures", str(tmp_path / "fig")]) == 0
+    assert "<!-- BEGIN table1 -->" in readme.read_text()
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == [
+        "table1_bars.png", "table1_renders.png", "table1_trajectory.png"]

@@ -55,6 +55,7 @@ def screened_poisson(
 def reconstruct_points(
     points: np.ndarray, slice_ids: np.ndarray, sweep_axis: int, *, k: int = 4000,
     resample_mm: float | None = 0.5, normal_k: int = 12, depth: int = 8, pointweight: float = 4.0,
+    clip_to_slices: bool = True,
 ) -> tuple[Mesh, dict]:
     """The paper's chain from a label point cloud with slice ids.
 
@@ -64,6 +65,7 @@ def reconstruct_points(
       k: farthest-point count (all boundary points if fewer).
       resample_mm: perimeter spacing of the hull polygons (None: hull vertices only).
       normal_k, depth, pointweight: see :func:`outward_normals`, :func:`screened_poisson`.
+      clip_to_slices: cut the surface at the first and last slice (:func:`clip_to_slab`).
     Returns:
       ``(mesh, info)``; info adds ``n_boundary_points`` and ``n_fps_points``.
     """
@@ -73,8 +75,57 @@ def reconstruct_points(
     p, s = b.points[idx], b.slice_ids[idx]
     n = outward_normals(p, s, b, k=normal_k)
     mesh, info = screened_poisson(p, n, depth=depth, pointweight=pointweight)
+    if clip_to_slices:
+        coord = b.points[:, sweep_axis]
+        mesh, info = clip_to_slab(mesh, sweep_axis, float(coord.min()), float(coord.max()))
     info.update(n_boundary_points=int(len(b.points)), n_fps_points=int(kk))
     return mesh, info
+
+
+def clip_to_slab(mesh: Mesh, axis: int, lo_mm: float, hi_mm: float) -> tuple[Mesh, dict]:
+    """Cut ``mesh`` to ``lo_mm <= x[axis] <= hi_mm`` and close both cuts with flat caps.
+
+    Poisson closes the surface with round caps that reach several mm past the first and last
+    slice (13 mm on a simulated free-breathing sweep): surface nobody imaged, which inflates
+    the volume and the distance to a truth that ends where the sweep does.
+    """
+    tm = mesh.to_trimesh()
+    e = np.zeros(3)
+    e[axis] = 1.0
+    for origin, normal in ((lo_mm * e, e), (hi_mm * e, -e)):
+        v, f = trimesh.intersections.slice_faces_plane(tm.vertices, tm.faces, plane_normal=normal,
+                                                       plane_origin=origin)[:2]
+        cut = trimesh.Trimesh(v, f, process=True)
+        if len(cut.faces) == 0:
+            raise MeshingError(f"clip_to_slab: nothing of the mesh lies in [{lo_mm:.1f}, {hi_mm:.1f}] mm")
+        cut.merge_vertices()
+        tm = fan_caps(cut)
+    return finish_mesh(tm)
+
+
+def fan_caps(tm: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Close every boundary loop of ``tm`` with a fan of triangles from the loop's centroid.
+
+    A vessel cut across its axis leaves near-convex loops, for which a centroid fan is a valid
+    cap. (trimesh's own capping needs shapely, which this project does not otherwise use.)
+    Each cap triangle runs its boundary edge backwards, so the winding stays consistent.
+    """
+    edges = tm.edges  # [3F, 2], in face winding order
+    once = trimesh.grouping.group_rows(tm.edges_sorted, require_count=1)
+    if len(once) == 0:
+        return tm
+    boundary = edges[once]
+    loops = trimesh.graph.connected_components(boundary, min_len=3)
+    verts, faces = [tm.vertices], [tm.faces]
+    n = len(tm.vertices)
+    for loop in loops:
+        in_loop = np.isin(boundary[:, 0], loop)
+        centre = tm.vertices[loop].mean(axis=0)
+        e = boundary[in_loop]
+        faces.append(np.column_stack([e[:, 1], e[:, 0], np.full(len(e), n)]))
+        verts.append(centre[None])
+        n += 1
+    return trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=True)
 
 
 def reconstruct_paper(

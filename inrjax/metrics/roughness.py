@@ -48,9 +48,16 @@ def mesh_volume(mesh: Mesh) -> float:
     return float(np.einsum("ni,ni->n", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
 
 
-def roughness(mesh: Mesh, reference: Mesh | None = None) -> dict[str, float]:
+def roughness(mesh: Mesh, reference: Mesh | None = None, *, end_axis: int | None = None,
+              end_margin_mm: float = 0.0) -> dict[str, float]:
     """Paper roughness of ``mesh`` (Sec. III).
 
+    Args:
+      reference: mesh for the volume change.
+      end_axis, end_margin_mm: leave out of the Laplacian statistics the vertices within
+        ``end_margin_mm`` of the mesh's two ends along ``end_axis`` (the sweep axis): where a
+        sweep starts and stops every method closes the vessel with an artificial cap, whose
+        rim is a crease, not anatomy. ``None`` or 0: every vertex counts.
     Returns:
       ``laplacian_mean_mm``, ``laplacian_median_mm``: mean / median ``|L_i|``, mm;
       ``laplacian_mean_rel``, ``laplacian_median_rel``: the same over the mean edge length;
@@ -58,6 +65,11 @@ def roughness(mesh: Mesh, reference: Mesh | None = None) -> dict[str, float]:
       ``(V - V_ref) / V_ref`` (dimensionless).
     """
     mag = np.linalg.norm(umbrella_laplacian(mesh), axis=1)
+    if end_axis is not None and end_margin_mm > 0:
+        x = np.asarray(mesh.vertices)[:, end_axis]
+        wall = (x > x.min() + end_margin_mm) & (x < x.max() - end_margin_mm)
+        if wall.any():
+            mag = mag[wall]
     le = mean_edge_length(mesh)
     out = {
         "laplacian_mean_mm": float(mag.mean()), "laplacian_median_mm": float(np.median(mag)),

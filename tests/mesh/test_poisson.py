@@ -4,6 +4,7 @@ import numpy as np
 import trimesh
 
 from inrjax.mesh import label_points, reconstruct_paper, reconstruct_points
+from inrjax.mesh.boundary import contour_points
 
 KW = dict(k=2000, depth=7)  # small enough for the shared CPU
 
@@ -38,3 +39,21 @@ def test_tube_point_cloud_path(tube_case):
     # Voxel-centre hulls sit inside the boundary by a fraction of the 0.5 mm voxel.
     assert mean_abs_distance(mesh, sdf) < 0.3
     assert info["watertight"]
+
+
+def test_open_tube_is_cut_at_the_first_and_last_slice():
+    """A vessel that runs through the whole imaged slab (a sweep that starts and stops on it):
+    the surface ends at the first and last slice with flat caps, not Poisson's round caps that
+    reach past them."""
+    from tests.mesh.conftest import volume_from_sdf
+
+    R = 7.0
+    vol = volume_from_sdf(lambda p: np.linalg.norm(p[..., [0, 2]], axis=-1) - R, [R + 3, 15.0, R + 3])
+    ys = vol.origin_mm[1] + np.arange(vol.prob.shape[1]) * vol.spacing_mm[1]
+    mesh, info = reconstruct_paper(vol, **KW)
+    lo, hi = np.asarray(mesh.vertices)[:, 1].min(), np.asarray(mesh.vertices)[:, 1].max()
+    np.testing.assert_allclose([lo, hi], [ys[0], ys[-1]], atol=1e-6)
+    assert info["watertight"]
+    np.testing.assert_allclose(info["volume_mm3"], np.pi * R**2 * (ys[-1] - ys[0]), rtol=0.03)
+    unclipped, _ = reconstruct_points(*contour_points(vol), sweep_axis=1, clip_to_slices=False, **KW)
+    assert np.asarray(unclipped.vertices)[:, 1].max() > ys[-1] + 1.0  # what the cut removes

@@ -79,3 +79,21 @@ def test_volume_change_catches_shrinking(sphere):
 def test_bad_mesh():
     with pytest.raises(ValueError, match="faces"):
         umbrella_laplacian(Mesh(np.zeros((3, 3)), np.zeros((0, 3), np.int64)))
+
+
+def test_end_margin_leaves_out_the_caps():
+    """A capped cylinder along y: its cap rims are creases with large Laplacians; with the
+    end margin only the wall counts."""
+    import trimesh
+
+    from inrjax.metrics.roughness import roughness
+    from inrjax.types import Mesh
+
+    tm = trimesh.creation.cylinder(radius=10.0, height=40.0, sections=64)
+    tm.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # axis -> y
+    tm = tm.subdivide_to_size(2.0)
+    mesh = Mesh.from_trimesh(tm)
+    every = roughness(mesh)
+    wall = roughness(mesh, end_axis=1, end_margin_mm=2.0)
+    assert wall["laplacian_mean_mm"] < every["laplacian_mean_mm"]
+    assert roughness(mesh, end_axis=1, end_margin_mm=0.0) == every

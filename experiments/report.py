@@ -1,0 +1,76 @@
+"""Rebuild every table of ``experiments/README.md`` and every figure from the newest multiruns.
+
+    python -m experiments.report [--root multirun] [--readme experiments/README.md] [--figures experiments/figures]
+
+For each experiment with a finished run under ``<root>/<experiment>/`` (the newest directory
+holding ``metrics.json`` files), writes its table into the README block of that name and its
+figures as PNGs. Experiments never run are skipped and listed. Reads results files only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from experiments import tables
+from experiments.figures import ablations, bars, renders, trajectory
+
+TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
+ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh")
+
+
+def newest_run(root: Path, experiment: str) -> Path | None:
+    """The newest directory under ``root/experiment`` that holds finished jobs, if any."""
+    base = root / experiment
+    if not base.exists():
+        return None
+    cands = [d for d in base.iterdir() if d.is_dir() and any(d.rglob("metrics.json"))]
+    return max(cands, key=lambda d: max(m.stat().st_mtime for m in d.rglob("metrics.json"))) if cands else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--root", type=Path, default=Path("multirun"))
+    ap.add_argument("--readme", type=Path, default=Path("experiments/README.md"))
+    ap.add_argument("--figures", type=Path, default=Path("experiments/figures"))
+    a = ap.parse_args(argv)
+    done, skipped = [], []
+    nc = newest_run(a.root, "no_compensation")
+    for exp in TABLE1_LIKE:
+        d = newest_run(a.root, exp)
+        if d is None:
+            skipped.append(exp)
+            continue
+        args = ["table1", str(d), "--name", exp, "--readme", str(a.readme),
+                "--command", f"python -m inrjax -m experiment={exp}"]
+        if nc is not None and exp == "table1":
+            args[2:2] = ["--no-comp", str(nc)]
+        tables.main(args)
+        trajectory.main([str(d), "--out", str(a.figures / f"{exp}_trajectory.png")])
+        renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
+        bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
+        done.append(exp)
+    if nc is not None:
+        t1 = newest_run(a.root, "table1")
+        tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
+                     "--command", "python -m inrjax -m experiment=no_compensation"]
+                    + (["--table1", str(t1)] if t1 else []))
+        done.append("no_compensation")
+    else:
+        skipped.append("no_compensation")
+    for exp in ABLATIONS:
+        d = newest_run(a.root, exp)
+        if d is None:
+            skipped.append(exp)
+            continue
+        tables.main(["ablation", str(d), "--name", exp, "--readme", str(a.readme),
+                     "--command", f"python -m inrjax -m experiment={exp}"])
+        ablations.main([str(d), "--out", str(a.figures / f"{exp}.png")])
+        done.append(exp)
+    print(f"\nreport: wrote {', '.join(done) or 'nothing'}; not run yet: {', '.join(skipped) or 'none'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
