@@ -1,6 +1,7 @@
 # The main job. `make run` (= `python -m inrjax`) runs this default: the robot sweeps
 # volunteer V1 (free breathing, 40 s), the exhale frames train the `fast` INR, the field is
-# sampled, meshed and scored against the true aorta beside conventional compounding.
+# sampled, meshed as in the paper (per-slice hull, FPS, Poisson) and scored against the true
+# aorta beside conventional compounding (meshed by marching cubes).
 # About 3-4 min on 2 CPU cores. The analytic tube instead: data=synthetic breathing=none.
 defaults:
   - base_config
@@ -8,7 +9,7 @@ defaults:
   - inr: fast
   - train: fast
   - sampling: default
-  - mesh: cubes
+  - mesh: paper
   - breathing: exhale
   - qc: "on"
   - baseline: compounding

@@ -4,4 +4,4 @@ enabled: true
 interpolation: LINEAR
 compounding: MEAN
 fill_holes: true
-mesh_method: null   # null: as mesh.method; table1 meshes it by marching cubes, as conventional compounding is
+mesh_method: cubes  # marching cubes of its volume, the conventional way (null: as mesh.method)

@@ -1,14 +1,16 @@
 # @package _global_
-# Ablation (surface extraction: Poisson (paper) vs marching cubes) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
+# Ablation (surface extraction: Poisson (paper) vs marching cubes, for the INR and compounding alike) on V1, free breathing, exhale frames; 3 seeds vmapped inside each job
 # (metrics are the seed mean ± std).
 #
 #   python -m inrjax -m experiment=ablate_mesh
 #   python -m experiments.tables ablation multirun/ablate_mesh/<date>/<time> --readme experiments/README.md
 #   python -m experiments.figures.ablations multirun/ablate_mesh/<date>/<time> --out experiments/figures/ablate_mesh.png
 #
-# Runtime: EXPECTED_RUNTIME
-# Expected: EXPECTED_NUMBERS
+# Runtime: about 2.2 min per job on 2 shared CPU cores (3 seeds in one vmapped fit, cached
+#   sweep; 2026-12-14). Expected numbers: the ablation tables of experiments/README.md.
 experiment: ablate_mesh
+baseline:
+  mesh_method: null   # both methods meshed the same way in each job
 seeds: 3
 hydra:
   sweeper:

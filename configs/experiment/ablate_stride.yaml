@@ -6,8 +6,8 @@
 #   python -m experiments.tables ablation multirun/ablate_stride/<date>/<time> --readme experiments/README.md
 #   python -m experiments.figures.ablations multirun/ablate_stride/<date>/<time> --out experiments/figures/ablate_stride.png
 #
-# Runtime: EXPECTED_RUNTIME
-# Expected: EXPECTED_NUMBERS
+# Runtime: about 2.2 min per job on 2 shared CPU cores (3 seeds in one vmapped fit, cached
+#   sweep; 2026-12-14). Expected numbers: the ablation tables of experiments/README.md.
 experiment: ablate_stride
 seeds: 3
 hydra:

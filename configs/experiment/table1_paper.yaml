@@ -4,8 +4,10 @@
 #
 #   python -m inrjax -m experiment=table1_paper
 #
-# Runtime: EXPECTED_RUNTIME
-# Expected: EXPECTED_NUMBERS
+# On the device tool (no pymeshlab there): bash bench/gpu_table1.sh fits with cubes meshes and
+#   returns fields.npz; re-mesh here with
+#   python -m experiments.rescore multirun/table1_paper -- mesh.method=paper baseline.mesh_method=cubes
+# Runtime, numbers: not measured yet (no GPU machine could be started on 2026-12-14).
 defaults:
   - override /inr: paper
   - override /train: paper

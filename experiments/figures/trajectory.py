@@ -24,7 +24,7 @@ def main(argv=None) -> None:
     runs = sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))
     if not runs:
         raise SystemExit("no run with selection.npz (and a probe trajectory) under the given paths")
-    fig, axes = plt.subplots(len(runs), 1, figsize=(10, 2.2 * len(runs)), squeeze=False)
+    fig, axes = plt.subplots(len(runs), 1, figsize=(10, 2.4 * len(runs)), squeeze=False, constrained_layout=True)
     for ax, r in zip(axes[:, 0], runs):
         with np.load(r.path / "selection.npz") as z:
             t, kept = z["timestamps"], z["train_mask"].astype(bool)
@@ -35,7 +35,7 @@ def main(argv=None) -> None:
         ax.plot(t[kept], h[kept], "o", ms=3, color="tab:red", label=f"training frames ({kept.sum()})")
         ax.set_title(f"{cell_label(r)} ({r.filter} filter)", fontsize=9, loc="left")
         ax.set_ylabel("AP (mm)")
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="best", fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
     print(save(fig, a.out))
 
