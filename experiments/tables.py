@@ -144,12 +144,14 @@ def swept_keys(runs: list[Run]) -> list[str]:
 def ablation_table(runs: list[Run]) -> str:
     """One row per job of an ablation multirun: the swept values, then INR metrics (seed mean ± std)."""
     keys = swept_keys(runs)
-    header = keys + ["train frames", "seeds"] + [c[1] for c in COLUMNS] + ["compounding roughness mean (mm)"]
+    header = keys + ["train frames", "seeds", "meshes (INR / compounding)"] + [c[1] for c in COLUMNS] + [
+        "compounding roughness mean (mm)"]
     rows = []
     for r in runs:
         inr = r.method("inr")
+        meshes = f"{inr.get('mesh_method', '-')} / {r.method('compounding').get('mesh_method', '-')}"
         rows.append([str(r.override(k)) for k in keys]
-                    + [str(r.metrics.get("train_frames")), str(inr.get("seeds", 1))]
+                    + [str(r.metrics.get("train_frames")), str(inr.get("seeds", 1)), meshes]
                     + [fmt(inr, k, s) for k, _, s in COLUMNS]
                     + [fmt(r.method("compounding"), "laplacian_mean_mm", "{:.3f}")])
     return markdown(header, rows)
