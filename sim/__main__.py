@@ -35,7 +35,7 @@ def main(cfg: DictConfig) -> None:
     out = Path(HydraConfig.get().runtime.output_dir)
     paths = rollout.save_outputs(out, sweep, logs, vol)
     summary = rollout.summarize(logs)
-    print(f"sim: {preset.name} {cfg.mode}: {sweep.num_frames} frames kept -> {out}")
+    print(f"sim: {preset.name} {cfg.mode}, segmenter {rcfg.segmenter_name}: {sweep.num_frames} frames kept -> {out}")
     for k, v in summary.items():
         print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")
     print("  files: " + ", ".join(p.name for p in paths.values()))

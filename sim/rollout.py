@@ -4,8 +4,10 @@ One rollout is one jitted program (``make_rollout(cfg) -> rollout(key, vol, brea
 an outer ``lax.scan`` over ultrasound frames, each an inner ``lax.scan`` of ``mjx.step``
 physics substeps under Cartesian impedance control (:mod:`sim.control`), then a B-mode
 frame (:func:`sim.ultrasound.simulate_frame`) at the probe pose, its segmentation
-(:func:`sim.segmenter.segment`) and one visual-servo update that sets the probe's
-lateral / longitudinal velocity for the next frame. It is pure in ``(key, vol, breath)``,
+(the emulated :func:`sim.segmenter.segment`, or with ``learned_segmenter`` set the trained
+network of :mod:`sim.learned_segmenter`, called inside the same jitted step) and one
+visual-servo update on that mask that sets the probe's lateral / longitudinal velocity
+for the next frame. It is pure in ``(key, vol, breath)``,
 so ``jit(vmap(rollout))`` runs a cohort of volunteers in one program.
 
 Skin contact: the ``skin`` mocap plane of the MJCF is set, every substep, to the tangent
@@ -41,6 +43,7 @@ from inrjax.data import calibration, pose_chain
 from inrjax.types import Sweep
 from sim import breathing as br
 from sim import control
+from sim import learned_segmenter as lseg
 from sim import phantom as ph
 from sim import robot as rb
 from sim import segmenter as seg
@@ -63,7 +66,11 @@ class RolloutConfig:
       start_height_mm: initial gap between the probe face and the skin, mm.
       contact_force_n: contact force above which the probe counts as in contact, N.
       impedance, servo: controller gains.
-      ultrasound, segmenter: imaging and segmentation settings.
+      ultrasound: imaging settings.
+      segmenter: the emulated segmenter's failure settings (used when
+        ``learned_segmenter`` is None).
+      learned_segmenter: segment with a trained network instead (YAML:
+        ``segmenter.kind: learned``, ``segmenter.checkpoint``, ``segmenter.threshold``).
     """
 
     n_frames: int = 600
@@ -77,6 +84,12 @@ class RolloutConfig:
     servo: control.ServoConfig = control.ServoConfig()
     ultrasound: us.UltrasoundConfig = us.UltrasoundConfig(width_px=128, height_px=128)
     segmenter: seg.SegmenterConfig = seg.SegmenterConfig()
+    learned_segmenter: lseg.LearnedSegmenterConfig | None = None
+
+    @property
+    def segmenter_name(self) -> str:
+        """``"emulated"`` or ``"learned:<checkpoint dir>"``."""
+        return "emulated" if self.learned_segmenter is None else f"learned:{self.learned_segmenter.path}"
 
     @property
     def substeps(self) -> int:
@@ -84,7 +97,19 @@ class RolloutConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RolloutConfig":
+        """From the plain keys of ``configs/sim/*.yaml``. ``segmenter.kind`` (``emulated`` |
+        ``learned``) picks the segmenter; ``checkpoint`` / ``threshold`` go to the learned
+        one, the other keys to :class:`sim.segmenter.SegmenterConfig`."""
         d = dict(d)
+        if isinstance(d.get("segmenter"), dict):
+            s = dict(d["segmenter"])
+            kind = s.pop("kind", "emulated")
+            learned = {k: s.pop(k) for k in ("checkpoint", "threshold") if k in s}
+            if kind == "learned":
+                d["learned_segmenter"] = lseg.LearnedSegmenterConfig(**learned)
+            elif kind != "emulated":
+                raise ValueError(f"sim.segmenter.kind must be 'emulated' or 'learned', got {kind!r}")
+            d["segmenter"] = s
         sub = {
             "impedance": control.ImpedanceConfig, "servo": control.ServoConfig,
             "ultrasound": us.UltrasoundConfig.from_dict, "segmenter": seg.SegmenterConfig.from_dict,
@@ -209,6 +234,10 @@ def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
     col_mm = jnp.asarray((np.arange(geom.width_px) - (geom.width_px - 1) / 2.0) * sx, jnp.float32)
     P_T_W = jnp.asarray(_patient_T_W(), jnp.float32)
     frame_dt = 1.0 / cfg.frame_rate_hz
+    if cfg.learned_segmenter is None:
+        segment = functools.partial(seg.segment, cfg=cfg.segmenter)
+    else:  # loads the checkpoint now; the network's parameters are constants of the jitted step
+        segment = lseg.make_segment(cfg.learned_segmenter, cfg.ultrasound)
 
     def tip_pose(d):
         return rb.site_pose(d.site_xpos[robot.tip_site], d.site_xmat[robot.tip_site])
@@ -247,7 +276,7 @@ def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
         anat_v = (br.anatomy_offset_mm(breath, t) - br.anatomy_offset_mm(breath, t - frame_dt)) / frame_dt
         probe_v = (Pa_T_P[:3, 3] - carry.tip_prev_mm) / frame_dt
         speed = jnp.linalg.norm(anat_v - probe_v)
-        mask = seg.segment(label, image, k_seg, cfg.segmenter, speed)
+        mask = segment(label, image, k_seg, motion_speed_mm_s=speed)
         force = forces[-1]
         contact = force > cfg.contact_force_n
         contact_seen = carry.contact_seen | contact
@@ -330,7 +359,7 @@ def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict
     W_T_E[:, :3, 3] *= MM
     W_T_I = pose_chain.image_to_world(W_T_E, rb.E_T_P_mm(robot), P_T_I)
     tip = (W_T_E @ rb.E_T_P_mm(robot))[:, :3, 3]
-    meta = {"source": "sim.rollout", "frame": "W (robot base), mm",
+    meta = {"source": "sim.rollout", "frame": "W (robot base), mm", "segmenter": cfg.segmenter_name,
             "W_T_patient": rb.W_T_PATIENT_MM.tolist(), "frame_rate_hz": cfg.frame_rate_hz}
     meta.update(metadata or {})
     return Sweep(

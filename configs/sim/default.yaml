@@ -37,6 +37,10 @@ ultrasound:
   n_lines: 64
   n_samples: 256
 segmenter:
+  kind: emulated         # emulated (failures as configured below) | learned (sim/unet.py network)
+  checkpoint: null       # learned: orbax checkpoint dir; null = the shipped sim/assets/segmenter_unet
+  threshold: 0.5         # learned: aorta probability above which a pixel is aorta
+  # emulated: failure rates per frame at rest (sim/segmenter.py)
   drop_rate: 0.02
   under_rate: 0.05
   over_rate: 0.05

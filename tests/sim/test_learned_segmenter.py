@@ -1,0 +1,105 @@
+"""The learned segmenter: checkpoint round trip, clear errors, selection from the sim config,
+and the tiny closed loop servoing on the shipped network's masks (default suite, ~40 s)."""
+
+import dataclasses
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import yaml
+
+from sim import learned_segmenter as ls
+from sim import phantom as ph
+from sim import robot as rb
+from sim import rollout as ro
+from sim import ultrasound as us
+from sim.unet import UNetConfig, make_unet
+
+CONFIGS = pathlib.Path(__file__).parents[2] / "configs"
+TINY_US = us.UltrasoundConfig(width_px=32, height_px=32, n_lines=16, n_samples=64)
+TINY_NET = UNetConfig(features=(4, 8), groups=2)
+
+
+def _default_sim() -> dict:
+    return yaml.safe_load((CONFIGS / "sim" / "default.yaml").read_text())
+
+
+def test_checkpoint_round_trip(tmp_path):
+    init, apply = make_unet(TINY_NET)
+    params = init(jax.random.PRNGKey(0))
+    ls.save(tmp_path / "ck", params, TINY_NET, TINY_US, {"command": "test"})
+    unet, loaded, meta = ls.load(tmp_path / "ck")
+    assert unet == TINY_NET and meta["command"] == "test" and meta["ultrasound"]["width_px"] == 32
+    for a, b in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(loaded)):
+        np.testing.assert_array_equal(np.asarray(a), b)
+    # the segment function is the thresholded softmax of the net, 0 outside the fan
+    seg = ls.make_segment(ls.LearnedSegmenterConfig(checkpoint=str(tmp_path / "ck")), TINY_US)
+    img = jax.random.uniform(jax.random.PRNGKey(1), (32, 32)).at[:4].set(0.0)
+    expect = (jax.nn.softmax(apply(params, img[None])[0], -1)[..., 1] > 0.5) & (img > 0)
+    np.testing.assert_array_equal(np.asarray(seg(None, img, None)), np.asarray(expect).astype(np.int32))
+
+
+def test_invalid_checkpoint_paths_give_clear_errors(tmp_path):
+    with pytest.raises(ls.CheckpointError, match="does not exist.*segmenter_train"):
+        ls.load(tmp_path / "nope")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ls.CheckpointError, match="not a readable learned segmenter checkpoint"):
+        ls.load(tmp_path / "empty")
+    d = _default_sim()
+    d["segmenter"].update(kind="learned", checkpoint=str(tmp_path / "nope"))
+    with pytest.raises(ls.CheckpointError, match=str(tmp_path / "nope")):
+        ro.make_rollout(ro.RolloutConfig.from_dict(d))
+
+
+def test_geometry_mismatch_is_refused(tmp_path):
+    params = make_unet(TINY_NET)[0](jax.random.PRNGKey(0))
+    ls.save(tmp_path / "ck", params, TINY_NET, TINY_US)
+    with pytest.raises(ValueError, match="depth_mm"):
+        ls.make_segment(ls.LearnedSegmenterConfig(str(tmp_path / "ck")), dataclasses.replace(TINY_US, depth_mm=80.0))
+
+
+def test_kind_selects_the_segmenter():
+    d = _default_sim()
+    cfg = ro.RolloutConfig.from_dict(d)
+    assert cfg.learned_segmenter is None and cfg.segmenter.drop_rate == 0.02 and cfg.segmenter_name == "emulated"
+    d["segmenter"]["kind"] = "learned"
+    cfg = ro.RolloutConfig.from_dict(d)
+    assert cfg.learned_segmenter == ls.LearnedSegmenterConfig(checkpoint=None, threshold=0.5)
+    assert cfg.learned_segmenter.path == ls.DEFAULT_CHECKPOINT
+    hash(cfg)  # still a static, hashable config
+    d["segmenter"]["kind"] = "magic"
+    with pytest.raises(ValueError, match="emulated' or 'learned"):
+        ro.RolloutConfig.from_dict(d)
+
+
+def test_shipped_checkpoint_is_small_and_documented():
+    size = sum(f.stat().st_size for f in ls.DEFAULT_CHECKPOINT.rglob("*") if f.is_file())
+    assert size < 2_000_000
+    unet, _, meta = ls.load(ls.DEFAULT_CHECKPOINT)
+    assert meta["command"].startswith("python -m sim.segmenter_train")
+    held = meta["metrics"]["scores"]["held_out"]["learned"]
+    assert held["dice_mean"] >= 0.85  # the issue's acceptance, on volunteers never trained on
+    assert not set(meta["metrics"]["train_seeds"]) & set(meta["metrics"]["eval_seeds"])
+
+
+# ------------------------------------------------------------------ tiny closed loop with the shipped network
+
+TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US, learned_segmenter=ls.LearnedSegmenterConfig())
+
+
+def test_tiny_loop_servos_on_learned_masks():
+    vol, breath = ph.v1().build()
+    robot = rb.load_model(probe_radius_mm=TINY_US.radius_mm)
+    rollout = ro.make_rollout(TINY, robot)
+    logs = jax.tree_util.tree_map(np.asarray, ro.run_host_loop(rollout, jax.random.PRNGKey(0), vol, breath))
+    # the loop's masks are the network's on the loop's own images (not the truth degraded)
+    seg = jax.jit(jax.vmap(lambda im: ls.make_segment(TINY.learned_segmenter, TINY_US)(None, im, None)))
+    np.testing.assert_array_equal(logs.mask, np.asarray(seg(jnp.asarray(logs.image))).astype(np.int8))
+    s = ro.summarize(logs)
+    assert s["first_contact_frame"] <= 5 and s["force_within_1n"] >= 0.95
+    assert s["centre_within_5mm"] >= 0.9
+    sw = ro.to_sweep(TINY, logs, robot).validate()
+    assert sw.num_frames >= 30 and sw.metadata["segmenter"].startswith("learned:")
+    np.testing.assert_array_equal(sw.labels, logs.mask[logs.keep])  # the sweep's labels are the learned masks
