@@ -5,8 +5,12 @@
 #   python -m sim.segmenter_train                                  # this config
 #   python -m sim.segmenter_train install_to=sim/assets/segmenter_unet   # the shipped checkpoint
 #
-# Device and runtime: TBD
-# Reaches: TBD
+# Device and runtime (measured, the shipped checkpoint): CPU, the shared 2 cores (load 6-8 from
+# other jobs), 2026-12-14: 18.6 min wall = frames 6.8 min (1536 training + 400 held-out at 128 px;
+# cached in data.cache_dir, so a rerun skips them) + 900 steps 11.2 min + scoring 0.6 min.
+# Reaches (held-out frames; aorta frames = truth >= 8 px): learned Dice 0.947 mean / 0.965 pooled,
+# 0.0 % failed frames, 0 false alarms; emulated (sim.segmenter of configs/sim/default.yaml) on the
+# same frames: Dice 0.729 / 0.859, 9.1 % failed. V1: 0.949 vs 0.674, V2: 0.950 vs 0.781.
 # Writes to the run directory: checkpoint/ (orbax; sim/learned_segmenter.py reads it),
 # metrics.json, history.json. Use it in the robot loop with sim.segmenter.kind=learned
 # sim.segmenter.checkpoint=<run dir>/checkpoint.

@@ -372,7 +372,10 @@ def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict
 
 def summarize(logs: FrameLog) -> dict[str, float]:
     """Acceptance numbers of one rollout (issue 4): force tracking after contact, centring,
-    coverage, breathing in the AP trajectory."""
+    coverage, breathing in the AP trajectory; and the segmenter's quality in the loop
+    (:mod:`sim.segmenter_metrics` over the same frames: Dice of aorta frames, failed frames)."""
+    from sim import segmenter_metrics
+
     lg = jax.tree_util.tree_map(np.asarray, logs)
     first = np.argmax(lg.contact) if lg.contact.any() else len(lg.contact)
     after = np.arange(len(lg.contact)) >= first
@@ -381,6 +384,7 @@ def summarize(logs: FrameLog) -> dict[str, float]:
     aorta = run & (lg.label.reshape(len(lg.label), -1).sum(1) > 0)
     off = np.abs(lg.true_offset_mm[aorta])
     z = lg.W_T_P[:, 2, 3] * MM
+    seg = segmenter_metrics.summarize(segmenter_metrics.frame_scores(lg.mask[run], lg.label[run]))
     return {
         "frames": int(len(lg.t_s)), "kept": int(lg.keep.sum()),
         "first_contact_frame": int(first),
@@ -393,6 +397,7 @@ def summarize(logs: FrameLog) -> dict[str, float]:
         "stop_time_s": float(lg.t_s[np.argmax(lg.stopped)]) if lg.stopped.any() else float("nan"),
         "tip_z_ptp_mm": float(np.ptp(z[run])) if run.any() else float("nan"),
         "kept_tip_z_ptp_mm": float(np.ptp(z[lg.keep])) if lg.keep.any() else float("nan"),
+        "seg_dice_mean": seg["dice_mean"], "seg_failed_rate": seg["failed_rate"],
     }
 
 

@@ -1,5 +1,6 @@
 """The learned segmenter: checkpoint round trip, clear errors, selection from the sim config,
-and the tiny closed loop servoing on the shipped network's masks (default suite, ~40 s)."""
+the tiny closed loop servoing on the shipped network's masks (default suite, ~60 s on 2
+cores) and (slow) a full V1 sweep with it at the rollout's 128 px."""
 
 import dataclasses
 import pathlib
@@ -14,6 +15,9 @@ from sim import learned_segmenter as ls
 from sim import phantom as ph
 from sim import robot as rb
 from sim import rollout as ro
+from sim import segmenter_data as sd
+from sim import segmenter_metrics as sm
+from sim import segmenter_train as st
 from sim import ultrasound as us
 from sim.unet import UNetConfig, make_unet
 
@@ -74,14 +78,22 @@ def test_kind_selects_the_segmenter():
         ro.RolloutConfig.from_dict(d)
 
 
-def test_shipped_checkpoint_is_small_and_documented():
+def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers():
     size = sum(f.stat().st_size for f in ls.DEFAULT_CHECKPOINT.rglob("*") if f.is_file())
     assert size < 2_000_000
-    unet, _, meta = ls.load(ls.DEFAULT_CHECKPOINT)
+    unet, params, meta = ls.load(ls.DEFAULT_CHECKPOINT)
     assert meta["command"].startswith("python -m sim.segmenter_train")
-    held = meta["metrics"]["scores"]["held_out"]["learned"]
-    assert held["dice_mean"] >= 0.85  # the issue's acceptance, on volunteers never trained on
-    assert not set(meta["metrics"]["train_seeds"]) & set(meta["metrics"]["eval_seeds"])
+    train_seeds = set(meta["metrics"]["train_seeds"])
+    assert not train_seeds & set(meta["metrics"]["eval_seeds"])
+    # fresh frames of a volunteer it never saw, at the rollout's 128 px (issue: Dice >= 0.85)
+    us_cfg = ro.RolloutConfig.from_dict(_default_sim()).ultrasound
+    seed = 9100
+    assert seed not in train_seeds
+    fr = sd.simulate_frames([ph.random_preset(seed)], 12, jax.random.PRNGKey(5), us_cfg, sd.PoseConfig(lift_prob=0.0))
+    prob = ls.make_probability(unet, params, (us_cfg.height_px, us_cfg.width_px))
+    masks = st.predict_masks(prob, fr.image, chunk=12)
+    s = sm.summarize(sm.frame_scores(masks, fr.label))
+    assert s["aorta_frames"] >= 8 and s["dice_mean"] >= 0.85 and s["failed_rate"] == 0.0
 
 
 # ------------------------------------------------------------------ tiny closed loop with the shipped network
@@ -90,6 +102,9 @@ TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US, learned_segmenter=ls.Le
 
 
 def test_tiny_loop_servos_on_learned_masks():
+    """Loop mechanics at 32 px: the frames are 4x coarser than the network's 128 px (it sees
+    them resampled), so only that the masks are the network's, the force and the sweep are
+    asserted here; centring is the slow test's, at the resolution the network was trained at."""
     vol, breath = ph.v1().build()
     robot = rb.load_model(probe_radius_mm=TINY_US.radius_mm)
     rollout = ro.make_rollout(TINY, robot)
@@ -99,7 +114,24 @@ def test_tiny_loop_servos_on_learned_masks():
     np.testing.assert_array_equal(logs.mask, np.asarray(seg(jnp.asarray(logs.image))).astype(np.int8))
     s = ro.summarize(logs)
     assert s["first_contact_frame"] <= 5 and s["force_within_1n"] >= 0.95
-    assert s["centre_within_5mm"] >= 0.9
+    assert logs.has_aorta[logs.keep].mean() > 0.5  # it finds the aorta in most kept frames
     sw = ro.to_sweep(TINY, logs, robot).validate()
     assert sw.num_frames >= 30 and sw.metadata["segmenter"].startswith("learned:")
     np.testing.assert_array_equal(sw.labels, logs.mask[logs.keep])  # the sweep's labels are the learned masks
+
+
+@pytest.mark.slow
+def test_full_v1_sweep_with_learned_segmenter():
+    """The issue's acceptance for the loop (~10 min on 2 cores): force 5 +- 1 N in >= 95 %
+    of frames, the aorta centred within 5 mm in >= 90 %, from the hiatus past the bifurcation."""
+    yml = _default_sim()
+    yml["segmenter"]["kind"] = "learned"
+    cfg = ro.RolloutConfig.from_dict(yml)
+    vol, breath = ph.v1().build()
+    key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(1), 2), 0)  # as `python -m sim volunteer=v1`
+    sw, logs = ro.rollout_sweep(cfg, vol, breath, key)
+    s = ro.summarize(logs)
+    assert s["force_within_1n"] >= 0.95 and s["centre_within_5mm"] >= 0.9 and s["stopped"]
+    a, b = (np.asarray(x) for x in ph.aorta_start_end(vol))
+    y = sw.trajectory[:, 1] - rb.W_T_PATIENT_MM[1, 3]
+    assert y[0] > a[1] - 5.0 and y[-1] < b[1]

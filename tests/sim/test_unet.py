@@ -18,7 +18,7 @@ TINY_NET = UNetConfig(features=(4, 8), groups=2)
 
 @pytest.mark.parametrize("stride", [1, 2])
 def test_any_frame_size_gives_logits_of_that_size(stride):
-    cfg = UNetConfig(features=(4, 8, 16), groups=2, input_stride=stride, refine_features=4)
+    cfg = UNetConfig(features=(4, 8), groups=2, input_stride=stride, refine_features=4)
     init, apply = make_unet(cfg)
     params = init(jax.random.PRNGKey(0))
     x = jax.random.uniform(jax.random.PRNGKey(1), (2, 30, 44))
