@@ -1,5 +1,5 @@
 """The learned segmenter: checkpoint round trip, clear errors, selection from the sim config,
-the tiny closed loop servoing on the shipped network's masks (default suite, ~60 s on 2
+the tiny closed loop servoing on the shipped network's masks (default suite, ~55 s on 2
 cores) and (slow) a full V1 sweep with it at the rollout's 128 px."""
 
 import dataclasses
@@ -98,23 +98,23 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
 
 # ------------------------------------------------------------------ tiny closed loop with the shipped network
 
-TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US, learned_segmenter=ls.LearnedSegmenterConfig())
+# 64 px, not the 32 px of the emulated tiny sweeps: the network sees frames resampled to its
+# 128 px, and at 32 px (16 scanlines) it finds the aorta in only about a quarter of them.
+LOOP_US = us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=128)
+TINY = ro.RolloutConfig(n_frames=40, ultrasound=LOOP_US, learned_segmenter=ls.LearnedSegmenterConfig())
 
 
 def test_tiny_loop_servos_on_learned_masks():
-    """Loop mechanics at 32 px: the frames are 4x coarser than the network's 128 px (it sees
-    them resampled), so only that the masks are the network's, the force and the sweep are
-    asserted here; centring is the slow test's, at the resolution the network was trained at."""
     vol, breath = ph.v1().build()
-    robot = rb.load_model(probe_radius_mm=TINY_US.radius_mm)
+    robot = rb.load_model(probe_radius_mm=LOOP_US.radius_mm)
     rollout = ro.make_rollout(TINY, robot)
     logs = jax.tree_util.tree_map(np.asarray, ro.run_host_loop(rollout, jax.random.PRNGKey(0), vol, breath))
     # the loop's masks are the network's on the loop's own images (not the truth degraded)
-    seg = jax.jit(jax.vmap(lambda im: ls.make_segment(TINY.learned_segmenter, TINY_US)(None, im, None)))
+    seg = jax.jit(jax.vmap(lambda im: ls.make_segment(TINY.learned_segmenter, LOOP_US)(None, im, None)))
     np.testing.assert_array_equal(logs.mask, np.asarray(seg(jnp.asarray(logs.image))).astype(np.int8))
     s = ro.summarize(logs)
     assert s["first_contact_frame"] <= 5 and s["force_within_1n"] >= 0.95
-    assert logs.has_aorta[logs.keep].mean() > 0.5  # it finds the aorta in most kept frames
+    assert s["centre_within_5mm"] >= 0.9 and s["seg_dice_mean"] >= 0.8 and s["seg_failed_rate"] == 0.0
     sw = ro.to_sweep(TINY, logs, robot).validate()
     assert sw.num_frames >= 30 and sw.metadata["segmenter"].startswith("learned:")
     np.testing.assert_array_equal(sw.labels, logs.mask[logs.keep])  # the sweep's labels are the learned masks
