@@ -8,9 +8,9 @@ and tilt, the face pressed ``press_mm`` into the moving skin (probe pressure: th
 conforms the wall layers to the face, so the tissue above the aorta is compressed by that
 much) or, for a few frames, lifted off it (air, no image); at a random time of the
 breathing. The label is :func:`sim.ultrasound.label_image` (1 = aorta with the iliacs,
-outer wall included), emptied for lifted frames (nothing is imaged through air). The IVC is not a class of its own: it is background, and, lying
-24-32 mm beside the aorta, it is in nearly every frame, so it is the hard negative the
-network sees most.
+outer wall included), emptied for lifted frames (nothing is imaged through air). The IVC
+is not a class of its own: it is background, and, lying 24-32 mm beside the aorta, it is
+in nearly every frame, so it is the hard negative the network sees most.
 
 Augmentation (:func:`augment`, one frame, vmap it; traced, so it runs inside the jitted
 training step): gain (a dB offset), dynamic range (log-domain contrast), depth

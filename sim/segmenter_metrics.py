@@ -38,7 +38,8 @@ def frame_scores(masks: np.ndarray, labels: np.ndarray, min_area_px: float = 8.0
     dice = 2.0 * inter / np.maximum(area + truth, 1e-9)
     hits = np.array([(largest_component(mi) & ti).any() for mi, ti in zip(m, t)])
     failed = aorta & ((area < min_area_px) | ~hits)
-    return {"aorta": aorta, "dice": dice, "failed": failed, "false_alarm": ~aorta & (truth == 0) & (area >= min_area_px),
+    false_alarm = (truth == 0) & (area >= min_area_px)
+    return {"aorta": aorta, "dice": dice, "failed": failed, "false_alarm": false_alarm,
             "inter": inter, "area": area, "truth_area": truth}
 
 

@@ -95,8 +95,8 @@ def make_train(unet: UNetConfig, train: TrainConfig, augment: sd.AugmentConfig, 
     -> (state, {"loss", "ce", "soft_dice"} []), run_chunk(...)`` (same arguments, metrics
     ``[steps_per_chunk]``)), all pure; jit ``step`` or ``run_chunk``."""
     init_params, apply = make_unet(unet)
-    sched = optax.warmup_cosine_decay_schedule(0.0, train.lr, train.warmup_steps, max(train.steps, train.warmup_steps + 1),
-                                               end_value=0.01 * train.lr)
+    decay_steps = max(train.steps, train.warmup_steps + 1)
+    sched = optax.warmup_cosine_decay_schedule(0.0, train.lr, train.warmup_steps, decay_steps, end_value=0.01 * train.lr)
     opt = optax.adamw(sched, weight_decay=train.weight_decay)
     aug = jax.vmap(functools.partial(sd.augment, cfg=augment, dynamic_range_db=dynamic_range_db))
 

@@ -30,9 +30,8 @@ def test_config_composes_into_typed_settings():
     st.TrainConfig.from_dict(cfg["train"])
     sd.AugmentConfig.from_dict(cfg["augment"])
     sd.PoseConfig.from_dict(cfg["data"]["poses"])
-    train = set(range(cfg["data"]["train_seeds"]["start"], cfg["data"]["train_seeds"]["start"] + cfg["data"]["train_seeds"]["count"]))
-    held = set(range(cfg["data"]["eval_seeds"]["start"], cfg["data"]["eval_seeds"]["start"] + cfg["data"]["eval_seeds"]["count"]))
-    assert not train & (held | {1, 2})  # V1 / V2 are seeds 1 and 2
+    seeds = {k: set(range(v["start"], v["start"] + v["count"])) for k, v in cfg["data"].items() if k.endswith("_seeds")}
+    assert not seeds["train_seeds"] & (seeds["eval_seeds"] | {1, 2})  # V1 / V2 are seeds 1 and 2
 
 
 def test_overlapping_seeds_are_refused(tmp_path):
