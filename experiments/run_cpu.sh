@@ -4,6 +4,7 @@
 set -eu
 cd "$(dirname "$0")/.."
 PY=${PY:-python}
+[ -x .venv/bin/python ] && [ "$PY" = python ] && PY=.venv/bin/python
 mkdir -p multirun
 TAG=${TAG:-$(date +%Y-%m-%d)/cpu}
 EXPS=${*:-table1 no_compensation ablate_encoding ablate_qc ablate_mesh ablate_window ablate_stride ablate_size}

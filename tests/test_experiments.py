@@ -94,10 +94,10 @@ def test_readme_block_and_figures_from_results(table1_dir, tmp_path):
     from experiments.figures import bars, renders, trajectory
 
     readme = tmp_path / "README.md"
-    readme.write_text("# Experiments\n\nintro\n\n<!-- BEGIN table1 -->\nold\n<!-- END table1 -->\n\ntail\n")
+    readme.write_text("# Experiments\n\nintro\n\n<!-- BEGIN table1 -->\nSTALE-BLOCK\n<!-- END table1 -->\n\ntail\n")
     assert tables.main(["table1", str(table1_dir / "table1"), "--readme", str(readme)]) == 0
     text = readme.read_text()
-    assert "old" not in text and "intro" in text and "tail" in text and "| V1 |" in text
+    assert "STALE-BLOCK" not in text and "intro" in text and "tail" in text and "| V1 |" in text
     for mod, name in ((trajectory, "traj.png"), (renders, "renders.png"), (bars, "bars.png")):
         mod.main([str(table1_dir / "table1"), "--out", str(tmp_path / name)])
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

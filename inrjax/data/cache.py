@@ -8,6 +8,7 @@ is reported and simulated again.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -20,8 +21,13 @@ from inrjax.types import Sweep, SweepError
 log = logging.getLogger(__name__)
 
 
+@functools.lru_cache(maxsize=None)
 def source_digest(package_dir: str | Path) -> str:
-    """SHA-256 over the ``.py`` files and assets of a package directory (sorted, path + bytes)."""
+    """SHA-256 over the ``.py`` files and assets of a package directory (sorted, path + bytes).
+
+    Computed once per process: a long multirun keeps the digest of the code it has loaded,
+    so files edited under it mid-run cannot label its sweeps as the new code's.
+    """
     root = Path(package_dir)
     h = hashlib.sha256()
     for p in sorted(q for q in root.rglob("*") if q.is_file() and "__pycache__" not in q.parts
