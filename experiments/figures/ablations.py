@@ -40,7 +40,7 @@ def main(argv=None) -> None:
     groups: dict = {}
     for r in runs:
         groups.setdefault(r.override(lkey) if lkey else "", []).append(r)
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.2))
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4 * len(PANELS), 3.4), constrained_layout=True)
     for ax, (key, title) in zip(axes, PANELS):
         for label, rs in groups.items():
             xs = [as_number(r.override(xkey)) for r in rs]

@@ -32,7 +32,7 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     runs = sorted(find_runs(*a.runs), key=lambda r: (r.volunteer, r.scan != "breath_hold"))
     x = np.arange(len(runs))
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
     for ax, (key, title) in zip(axes.ravel(), PANELS):
         for k, m in enumerate(("compounding", "inr")):
             vals = np.array([value(r.method(m), key) for r in runs])
