@@ -22,6 +22,10 @@ from experiments.results import find_runs
 from inrjax import config as config_lib
 from inrjax import pipeline
 
+# One xdist worker takes this whole file (``--dist loadgroup``), so the tiny table1 multirun
+# below is built once, not once per worker.
+pytestmark = pytest.mark.xdist_group("experiments")
+
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
