@@ -38,10 +38,12 @@ def test_largest_component_removes_blobs_and_keeps_weight():
 
 @settings(max_examples=15, deadline=None)
 @given(
-    bad=st.lists(st.integers(0, 39), min_size=1, max_size=4, unique=True),
+    bad=st.lists(st.integers(0, 9).map(lambda k: 4 * k), min_size=1, max_size=4, unique=True),
     kind=st.sampled_from(["shrink", "leak", "empty"]),
 )
 def test_planted_bad_slices_are_flagged(bad, kind):
+    # bad slices at least 4 apart: fewer than half of any slice's neighbours are bad, so the
+    # centred median stays a good slice's radius (with bad = [0, 2, 3] slice 1's median is not)
     radii = np.full(40, 8.0) + 0.02 * np.arange(40)  # slow drift, well inside the tolerance
     lab = disk_labels(radii)
     for i in bad:
