@@ -27,7 +27,7 @@ import numpy as np
 from jax.scipy.ndimage import map_coordinates
 
 from inrjax.types import Mesh
-from sim.phantom import Tissue
+from sim.phantom import Tissue, wall_layers, with_aorta_and_outside
 
 
 @flax.struct.dataclass
@@ -114,15 +114,10 @@ def classify(vol: LabelMapVolunteer, p_anatomy, depth_mm, aorta_sd=None) -> jax.
     (from its sdf) overrides everything."""
     p = jnp.asarray(p_anatomy, jnp.float32)
     d = jnp.asarray(depth_mm, jnp.float32)
-    t_skin, t_fat, t_mus = vol.layers[0], vol.layers[1], vol.layers[2]
-    layer = jnp.where(d < t_skin, Tissue.SKIN,
-                      jnp.where(d < t_skin + t_fat, Tissue.FAT,
-                                jnp.where(d < t_skin + t_fat + t_mus, Tissue.MUSCLE, Tissue.VISCERA)))
     t = map_tissue(vol, p)
-    c = jnp.where(t == Tissue.VISCERA, layer, t)
+    c = jnp.where(t == Tissue.VISCERA, wall_layers(vol.layers, d), t)
     sd = aorta_sdf(vol, p) if aorta_sd is None else aorta_sd
-    c = jnp.where(sd < 0, jnp.where(sd < -vol.wall_mm, Tissue.AORTA_LUMEN, Tissue.AORTA_WALL), c)
-    return jnp.where(d < 0, Tissue.OUTSIDE, c).astype(jnp.int32)
+    return with_aorta_and_outside(c, sd, vol.wall_mm, d)
 
 
 def true_max_diameter_mm(vol: LabelMapVolunteer) -> jax.Array:

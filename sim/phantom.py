@@ -400,10 +400,7 @@ def classify(vol: Volunteer, p_anatomy, depth_mm, aorta_sd=None) -> jax.Array:
         return lm.classify(vol, p_anatomy, depth_mm, aorta_sd)
     p = jnp.asarray(p_anatomy, jnp.float32)
     d = jnp.asarray(depth_mm, jnp.float32)
-    t_skin, t_fat, t_mus = vol.layers[0], vol.layers[1], vol.layers[2]
-    c = jnp.where(d < t_skin, Tissue.SKIN,
-                  jnp.where(d < t_skin + t_fat, Tissue.FAT,
-                            jnp.where(d < t_skin + t_fat + t_mus, Tissue.MUSCLE, Tissue.VISCERA)))
+    c = wall_layers(vol.layers, d)
     col, in_body, psoas = _spine_fields(vol, p)
     c = jnp.where((c == Tissue.VISCERA) & (psoas < 0), Tissue.MUSCLE, c)
     gas = jnp.min(jnp.linalg.norm(p[..., None, :] - vol.gas_centre, axis=-1) - vol.gas_radius, -1)
@@ -411,8 +408,24 @@ def classify(vol: Volunteer, p_anatomy, depth_mm, aorta_sd=None) -> jax.Array:
     c = jnp.where(ivc_sdf(vol, p) < 0, Tissue.IVC, c)
     c = jnp.where(col < 0, jnp.where(in_body, Tissue.BONE, Tissue.DISC), c)
     sd = aorta_sdf(vol, p) if aorta_sd is None else aorta_sd
-    c = jnp.where(sd < 0, jnp.where(sd < -vol.wall_mm, Tissue.AORTA_LUMEN, Tissue.AORTA_WALL), c)
-    return jnp.where(d < 0, Tissue.OUTSIDE, c).astype(jnp.int32)
+    return with_aorta_and_outside(c, sd, vol.wall_mm, d)
+
+
+def wall_layers(layers, depth_mm) -> jax.Array:
+    """Tissue ``[...]`` of the abdominal wall by depth below the skin (mm): skin, fat, muscle
+    for ``layers = [t_skin, t_fat, t_muscle]`` mm, viscera below."""
+    d = depth_mm
+    t_skin, t_fat, t_mus = layers[0], layers[1], layers[2]
+    return jnp.where(d < t_skin, Tissue.SKIN,
+                     jnp.where(d < t_skin + t_fat, Tissue.FAT,
+                               jnp.where(d < t_skin + t_fat + t_mus, Tissue.MUSCLE, Tissue.VISCERA)))
+
+
+def with_aorta_and_outside(c, aorta_sd_mm, wall_mm, depth_mm) -> jax.Array:
+    """``c`` with the aorta (wall, lumen from its signed distance) over everything and
+    ``OUTSIDE`` above the skin (``depth_mm < 0``); ``int32``."""
+    c = jnp.where(aorta_sd_mm < 0, jnp.where(aorta_sd_mm < -wall_mm, Tissue.AORTA_LUMEN, Tissue.AORTA_WALL), c)
+    return jnp.where(depth_mm < 0, Tissue.OUTSIDE, c).astype(jnp.int32)
 
 
 def tissue_at(vol: Volunteer, p_mm) -> jax.Array:
