@@ -79,3 +79,8 @@ def load_run(path: str | Path) -> Run:
     ov = path / ".hydra" / "overrides.yaml"
     overrides = list(yaml.safe_load(ov.read_text()) or []) if ov.exists() else []
     return Run(path=path, metrics=metrics, config=config, overrides=overrides)
+
+
+def table1_order(runs: list[Run]) -> list[Run]:
+    """Runs in Table I's column order: by volunteer, breath-hold before free breathing."""
+    return sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any, Iterable
 
-from experiments.results import Run, find_runs
+from experiments.results import Run, find_runs, table1_order
 
 METHODS = ("compounding", "inr")
 METHOD_NAMES = {"compounding": "no INR (compounding)", "inr": "with INR"}
@@ -57,7 +57,7 @@ def table1(runs: list[Run]) -> str:
     """One row per (volunteer, scan, method), the paper's roughness rows first, then accuracy."""
     header = ["volunteer", "scan", "method", "train frames"] + [c[1] for c in COLUMNS]
     rows = []
-    for r in sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold")):
+    for r in table1_order(runs):
         for m in METHODS:
             if m not in r.metrics.get("methods", {}):
                 continue
@@ -69,7 +69,7 @@ def table1(runs: list[Run]) -> str:
 
 def paper_layout(runs: list[Run]) -> str:
     """Table I as the paper lays it out: columns = (volunteer, scan), rows = method x mean/median."""
-    cells = sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    cells = table1_order(runs)
     header = ["", ""] + [f"{r.volunteer.upper()} {SCAN_NAMES.get(r.scan, r.scan)}" for r in cells]
     rows = []
     for m in METHODS:

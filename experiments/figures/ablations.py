@@ -7,13 +7,11 @@ With two swept keys (e.g. depth x width) the first is the x axis and the second 
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
 from experiments.figures.bars import value
-from experiments.figures.common import plt, save
-from experiments.results import find_runs
+from experiments.figures.common import plt, runs_and_out, save
 from experiments.tables import swept_keys
 
 PANELS = (("assd_mm", "ASSD (mm)"), ("laplacian_mean_mm", "roughness mean (mm)"), ("dice", "Dice"),
@@ -28,11 +26,7 @@ def as_number(v: str | None):
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("runs", nargs="+")
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
-    runs = find_runs(*a.runs)
+    runs, out = runs_and_out(argv, __doc__, None)
     keys = swept_keys(runs)
     if not keys:
         raise SystemExit("these runs vary no override: not an ablation multirun")
@@ -58,7 +52,7 @@ def main(argv=None) -> None:
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(xkey, fontsize=8)
     axes[0].legend(fontsize=7)
-    print(save(fig, a.out))
+    print(save(fig, out))
 
 
 if __name__ == "__main__":

@@ -5,12 +5,11 @@
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
-from experiments.figures.common import METHOD_COLOURS, cell_label, plt, save
-from experiments.results import find_runs
+from experiments.figures.common import METHOD_COLOURS, cell_label, plt, runs_and_out, save
+from experiments.results import table1_order
 
 PANELS = (("laplacian_mean_mm", "roughness mean (mm)"), ("laplacian_median_mm", "roughness median (mm)"),
           ("assd_mm", "ASSD (mm)"), ("hd95_mm", "HD95 (mm)"), ("dice", "Dice"),
@@ -26,11 +25,8 @@ def value(method: dict, key: str) -> tuple[float, float]:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("runs", nargs="+")
-    ap.add_argument("--out", default="experiments/figures/bars.png")
-    a = ap.parse_args(argv)
-    runs = sorted(find_runs(*a.runs), key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    runs, out = runs_and_out(argv, __doc__, "experiments/figures/bars.png")
+    runs = table1_order(runs)
     x = np.arange(len(runs))
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
     for ax, (key, title) in zip(axes.ravel(), PANELS):
@@ -41,7 +37,7 @@ def main(argv=None) -> None:
         ax.set_title(title, fontsize=9)
         ax.set_xticks(x, [cell_label(r) for r in runs], rotation=20, fontsize=7)
     axes[0, 0].legend(fontsize=7)
-    print(save(fig, a.out))
+    print(save(fig, out))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import matplotlib
@@ -9,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from experiments.results import Run  # noqa: E402
+from experiments.results import Run, find_runs  # noqa: E402
 from inrjax.io.atomic import atomic_path  # noqa: E402
 
 SCAN_NAMES = {"breath_hold": "breath-hold", "free": "free breathing"}
@@ -27,3 +28,12 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
     plt.close(fig)
     return path
+
+
+def runs_and_out(argv, doc: str, default_out: str | None) -> tuple[list[Run], Path]:
+    """Parse ``RUN_DIR... --out PNG`` (``--out`` required when ``default_out`` is None)."""
+    ap = argparse.ArgumentParser(description=doc)
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--out", default=default_out, required=default_out is None)
+    a = ap.parse_args(argv)
+    return find_runs(*a.runs), Path(a.out)

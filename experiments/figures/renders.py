@@ -9,15 +9,14 @@ One row per run, columns: ground truth (in the imaged region), compounding, INR.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 import trimesh
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from experiments.figures.common import METHOD_COLOURS, cell_label, plt, save
-from experiments.results import find_runs
+from experiments.figures.common import METHOD_COLOURS, cell_label, plt, runs_and_out, save
+from experiments.results import table1_order
 
 PANELS = (("truth", "truth_mesh.ply"), ("compounding", "mesh_compounding.ply"), ("inr", "mesh.ply"))
 MAX_FACES = 40000
@@ -37,11 +36,8 @@ def shaded(mesh: trimesh.Trimesh, colour: str, light=(0.3, -0.5, 0.8)) -> tuple[
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("runs", nargs="+")
-    ap.add_argument("--out", default="experiments/figures/renders.png")
-    a = ap.parse_args(argv)
-    runs = sorted(find_runs(*a.runs), key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    runs, out = runs_and_out(argv, __doc__, "experiments/figures/renders.png")
+    runs = table1_order(runs)
     fig = plt.figure(figsize=(10, 3.2 * len(runs)))
     for i, r in enumerate(runs):
         truth_path = r.path / "truth_mesh.ply"
@@ -63,7 +59,7 @@ def main(argv=None) -> None:
             ax.view_init(elev=15, azim=-60)
             ax.set_xlabel("x", fontsize=6); ax.set_ylabel("y (cc)", fontsize=6); ax.set_zlabel("z", fontsize=6)  # noqa: E702
             ax.tick_params(labelsize=5)
-    print(save(fig, a.out, dpi=110))
+    print(save(fig, out, dpi=110))
 
 
 if __name__ == "__main__":

@@ -7,21 +7,16 @@ Reads each run's ``selection.npz`` (timestamps, probe trajectory in W mm, traini
 
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
-from experiments.figures.common import cell_label, plt, save
-from experiments.results import find_runs
+from experiments.figures.common import cell_label, plt, runs_and_out, save
+from experiments.results import table1_order
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("runs", nargs="+")
-    ap.add_argument("--out", default="experiments/figures/trajectory.png")
-    a = ap.parse_args(argv)
-    runs = [r for r in find_runs(*a.runs) if (r.path / "selection.npz").exists()]
-    runs = sorted(runs, key=lambda r: (r.volunteer, r.scan != "breath_hold"))
+    runs, out = runs_and_out(argv, __doc__, "experiments/figures/trajectory.png")
+    runs = table1_order([r for r in runs if (r.path / "selection.npz").exists()])
     if not runs:
         raise SystemExit("no run with selection.npz (and a probe trajectory) under the given paths")
     fig, axes = plt.subplots(len(runs), 1, figsize=(10, 2.4 * len(runs)), squeeze=False, constrained_layout=True)
@@ -37,7 +32,7 @@ def main(argv=None) -> None:
         ax.set_ylabel("AP (mm)")
         ax.legend(loc="best", fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
-    print(save(fig, a.out))
+    print(save(fig, out))
 
 
 if __name__ == "__main__":
