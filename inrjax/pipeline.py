@@ -25,6 +25,7 @@ from inrjax.inr.loop import run_fit
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import FitState, Hyper, TrainConfig, make_fit
 from inrjax.io import volumes
+from inrjax.io.atomic import write_npz
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.sampling.coverage import coverage_mask
@@ -326,16 +327,13 @@ def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
 def write_selection(path: Path, sweep: Sweep, train_mask: np.ndarray, held: np.ndarray,
                     semantic_weight: np.ndarray) -> None:
     """Which frames trained (for figures): timestamps, trajectory, masks, QC weights; atomic."""
-    from inrjax.io.atomic import atomic_path
-
     arrays = {"timestamps": sweep.timestamps, "train_mask": train_mask, "holdout_mask": held,
               "semantic_weight": semantic_weight}
     if sweep.trajectory is not None:
         arrays["trajectory"] = sweep.trajectory
     if sweep.force is not None:
         arrays["force"] = sweep.force
-    with atomic_path(path) as tmp:
-        np.savez_compressed(tmp, **arrays)
+    write_npz(path, **arrays)
 
 
 def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
@@ -451,14 +449,11 @@ def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray
 def write_fields(path: Path, grid: Grid, inr_probs: list[np.ndarray], compounded: np.ndarray | None,
                  covered: np.ndarray) -> None:
     """``fields.npz``: the grid, each seed's INR label probability, compounding's, the coverage."""
-    from inrjax.io.atomic import atomic_path
-
     arrays = {"origin_mm": np.asarray(grid.origin_mm), "spacing_mm": np.asarray(grid.spacing_mm),
               "inr": np.stack(inr_probs).astype(np.float32), "coverage": covered.astype(bool)}
     if compounded is not None:
         arrays["compounding"] = compounded.astype(np.float32)
-    with atomic_path(path) as tmp:
-        np.savez_compressed(tmp, **arrays)
+    write_npz(path, **arrays)
 
 
 def write_volumes(cfg: Config, out: Path, grid: Grid, **arrays: np.ndarray) -> None:

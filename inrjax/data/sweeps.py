@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from inrjax.io.atomic import atomic_path
+from inrjax.io.atomic import write_npz
 from inrjax.types import ProbeGeometry, Sweep, SweepError
 
 FORMAT = "inrjax.sweep"
@@ -36,9 +36,7 @@ def save_sweep(sweep: Sweep, path: str | os.PathLike) -> Path:
     arrays = {k: np.asarray(getattr(sweep, k)) for k in _ARRAYS}
     arrays.update({k: np.asarray(getattr(sweep, k)) for k in _OPTIONAL if getattr(sweep, k) is not None})
     arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+    write_npz(path, **arrays)
     return path
 
 

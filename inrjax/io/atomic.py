@@ -40,3 +40,14 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
 
 def write_text(path: str | os.PathLike, text: str) -> None:
     write_bytes(path, text.encode())
+
+
+def write_npz(path: str | os.PathLike, **arrays) -> Path:
+    """``np.savez_compressed`` of ``arrays`` to ``path``, atomically (through a file handle, so
+    numpy does not append a second ``.npz`` to the temporary name)."""
+    import numpy as np
+
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+    return Path(path)
