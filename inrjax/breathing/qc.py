@@ -45,12 +45,14 @@ class QCResult:
 
 
 def largest_component(mask: np.ndarray, connectivity: int = 2) -> np.ndarray:
-    """``[H, W]`` bool: the largest connected component of ``mask [H, W]`` (empty stays empty).
+    """Bool, the shape of ``mask``: its largest connected component (empty stays empty).
 
     Args:
-      connectivity: 1 (4-neighbours) or 2 (8-neighbours).
+      mask: ``[H, W]`` (or any number of dimensions) bool.
+      connectivity: neighbours sharing up to this many axes: in 2D 1 (4-neighbours) or
+        2 (8-neighbours), in 3D 1 (6-neighbours) to 3 (26).
     """
-    structure = ndimage.generate_binary_structure(2, connectivity)
+    structure = ndimage.generate_binary_structure(np.ndim(mask), connectivity)
     lab, n = ndimage.label(mask, structure=structure)
     if n <= 1:
         return lab > 0

@@ -90,18 +90,14 @@ def vessel_only(volume: LabelVolume, level: float = 0.5) -> LabelVolume:
     """
     from scipy import ndimage
 
+    from inrjax.breathing.qc import largest_component
+
     prob = np.asarray(volume.prob, np.float32)
     inside = prob > level
-    lab, n = ndimage.label(inside)
-    if n == 0:
+    if not inside.any():
         raise MeshingError(f"prob: no voxel above level {level}, nothing to mesh")
-    keep = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
-    ax = volume.sweep_axis
-    keep = np.moveaxis(keep, ax, 0).copy()
-    for s in range(keep.shape[0]):
-        sl, m = ndimage.label(keep[s])
-        if m > 1:
-            keep[s] = sl == (np.argmax(np.bincount(sl.ravel())[1:]) + 1)
-    keep = np.moveaxis(keep, 0, ax)
+    keep = np.moveaxis(largest_component(inside, connectivity=1), volume.sweep_axis, 0)
+    keep = np.stack([largest_component(sl, connectivity=1) for sl in keep])
+    keep = np.moveaxis(keep, 0, volume.sweep_axis)
     grown = ndimage.binary_dilation(keep, iterations=1) & ~(inside & ~keep)
     return dataclasses.replace(volume, prob=np.where(grown, prob, 0.0).astype(np.float32))
