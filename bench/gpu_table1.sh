@@ -15,7 +15,13 @@ timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer
   data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/table1_paper" ${EXTRA:-} > "$OUT/table1_paper.log" 2>&1
 echo "table1_paper rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
 grep -v warp "$OUT/table1_paper.log" | grep -E "^\s+(fit_seconds|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
-tar czf "$OUT/table1_paper.tgz" --exclude=checkpoints -C "$OUT" table1_paper && rm -rf "$OUT/table1_paper"
+# one tarball per cell (the device tool returns files of at most 16 MB); meshes are redone by rescore
+for cell in "$OUT"/table1_paper/*/; do
+  c=$(basename "$cell")
+  tar czf "$OUT/table1_paper_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
+    -C "$OUT" "table1_paper/$c" "table1_paper/multirun.yaml" 2>/dev/null
+done
+rm -rf "$OUT/table1_paper"
 if [ "${SIM_BENCH:-1}" = 1 ]; then
   (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
   (timeout 120 python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_throughput.txt")
