@@ -29,7 +29,7 @@ else
   TR="--batch 65536 --px 256 --frames 16 --steps 50 --repeats 3 --precisions tensorfloat32,float32,bf16"
   TQ="--frames 300 --px 256 --presets paperfan,px16k,px16k_bf16,fast16k,paper --batch 16384 --px-steps 3000 --chunk 100 --max-s 15"
   CS="--volunteers 1,2,4,8,16 --batches 65536,4096 --steps 100 --chunk 50 --frames 32 --px 128"
-  LIM_FT=160; LIM_TR=100; LIM_TQ=100; LIM_CS=90
+  LIM_FT=${LIM_FT:-160}; LIM_TR=${LIM_TR:-100}; LIM_TQ=${LIM_TQ:-100}; LIM_CS=${LIM_CS:-90}
 fi
 
 stage() {  # name limit_s script args...
