@@ -16,7 +16,7 @@ run: $(STAMP)
 	$(PY) -m inrjax $(ARGS)
 
 test: $(STAMP)
-	JAX_PLATFORMS=cpu $(PY) -m pytest -n 2 $(PYTEST_ARGS)
+	JAX_PLATFORMS=cpu $(PY) -m pytest -n 2 --durations=25 $(PYTEST_ARGS)
 
 test-slow: $(STAMP)
 	JAX_PLATFORMS=cpu $(PY) -m pytest -m slow $(PYTEST_ARGS)

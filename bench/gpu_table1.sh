@@ -6,22 +6,24 @@
 #   VOLS=v1 bash bench/gpu_table1.sh       (OUT set by the device tool)
 set -u
 OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; T1_LIMIT=${T1_LIMIT:-420}
+# NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
+NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv | tee "$OUT/gpu.txt"
 t0=$SECONDS
 timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" mesh=cubes \
   baseline.mesh_method=cubes progress=false checkpoint=false sampling.write_nifti=false sampling.write_mha=false \
-  data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/table1_paper" ${EXTRA:-} > "$OUT/table1_paper.log" 2>&1
-echo "table1_paper rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
-grep -v warp "$OUT/table1_paper.log" | grep -E "^\s+(fit_seconds|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
+  data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
+echo "$NAME rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
+grep -v warp "$OUT/$NAME.log" | grep -E "^\s+(fit_seconds|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
 # one tarball per cell (the device tool returns files of at most 16 MB); meshes are redone by rescore
-for cell in "$OUT"/table1_paper/*/; do
+for cell in "$OUT/$NAME"/*/; do
   c=$(basename "$cell")
-  tar czf "$OUT/table1_paper_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
-    -C "$OUT" "table1_paper/$c" "table1_paper/multirun.yaml" 2>/dev/null
+  tar czf "$OUT/${NAME}_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
+    -C "$OUT" "$NAME/$c" "$NAME/multirun.yaml" 2>/dev/null
 done
-rm -rf "$OUT/table1_paper"
+rm -rf "$OUT/$NAME"
 if [ "${SIM_BENCH:-1}" = 1 ]; then
   (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
   (timeout 120 python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_throughput.txt")
