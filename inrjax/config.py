@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
@@ -35,6 +35,7 @@ class DataConfig:
     radius_mm: float = 10.0
     breathing_mm: float = 0.0
     breathing_period_s: float = 4.0
+    breathing_w: List[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])  # tube motion per mm of skin
     frame_rate_hz: float = 10.0
     holdout_every: int = 4
     save_sweep: bool = True
@@ -81,17 +82,26 @@ class SamplingConfig:
 
 @dataclass
 class BreathingConfig:
-    """Which frames train (paper Sec. II-B).
+    """Which frames train (paper Sec. II-B) and how breathing is compensated.
 
     mode: ``exhale`` (around local minima of the probe's AP trajectory), ``button``
-    (breath-hold button pressed) or ``none`` (every valid frame).
+    (breath-hold button pressed), ``none`` (every valid frame) or ``motion`` (every valid
+    frame, each mapped to the exhale reference by the learned breathing correction of
+    :mod:`inrjax.inr.motion`; its state per frame from the probe's AP trajectory).
     half_window_s: ``exhale``: keep frames within this time of each minimum.
     stride: keep every ``stride``-th selected frame (paper: 3 for breath-hold sweeps).
+    motion_residual, motion_lr_scale, motion_l2, motion_smooth: ``motion`` only, see
+    :class:`inrjax.inr.motion.MotionConfig` (per-frame residual translations on/off, the
+    correction's lr relative to the field's, the residuals' magnitude and smoothness weights).
     """
 
     mode: str = "none"
     half_window_s: float = 0.3
     stride: int = 1
+    motion_residual: bool = True
+    motion_lr_scale: float = 10.0
+    motion_l2: float = 1e-3
+    motion_smooth: float = 1e-1
 
 
 @dataclass

@@ -21,6 +21,7 @@ from inrjax.config import Config, as_dict
 from inrjax.data import calibration, synthetic
 from inrjax.data.sweeps import load_sweep
 from inrjax.inr.data import bounding_box_mm, make_fit_data
+from inrjax.inr import motion as motion_lib
 from inrjax.inr.loop import run_fit
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import FitState, Hyper, TrainConfig, make_fit
@@ -43,6 +44,7 @@ class Truth:
     phantom: Any = None
     sdf: Any = None  # callable: world points [..., 3] mm -> signed distance to the aorta wall, mm
     max_diameter_mm: float | None = None
+    motion_w: Any = None  # [3]: anatomy displacement per mm of skin breathing displacement, world frame
 
 
 def load_data(cfg: Config) -> tuple[Sweep, Truth]:
@@ -54,9 +56,10 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
         sweep, phantom = synthetic.tube_sweep(
             num_frames=d.num_frames, length_mm=d.length_mm, geometry=geom, phantom=phantom,
             frame_rate_hz=d.frame_rate_hz, breathing_mm=d.breathing_mm, breathing_period_s=d.breathing_period_s,
+            motion_w=tuple(d.breathing_w),
         )
         return sweep.validate(), Truth(radius_mm=d.radius_mm, phantom=phantom, sdf=phantom.signed_distance,
-                                       max_diameter_mm=2 * d.radius_mm)
+                                       max_diameter_mm=2 * d.radius_mm, motion_w=list(map(float, d.breathing_w)))
     if d.kind == "npz":
         if not d.path:
             raise ValueError("data.path is required for data=npz")
@@ -106,7 +109,12 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
         pts = np.asarray(points_w, np.float64)
         return v.sdf(pts @ patient_T_W[:3, :3].T + patient_T_W[:3, 3])
 
-    return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm)
+    # sim.breathing: the anatomy moves by d(t) (0, -cc_per_ap, ap_fraction) in the patient frame
+    b = v.breath
+    w_patient = np.array([0.0, -float(b.cc_per_ap), float(b.ap_fraction)])
+    w_world = robot.W_T_PATIENT_MM[:3, :3] @ w_patient
+    return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm,
+                                   motion_w=[float(x) for x in w_world])
 
 
 def model_config(cfg: Config, num_classes: int) -> ModelConfig:
@@ -128,14 +136,54 @@ def holdout_mask(n: int, every: int) -> np.ndarray:
     return mask
 
 
+def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
+    """The breathing correction of ``breathing=motion`` (``None`` in every other mode)."""
+    b = cfg.breathing
+    if b.mode != "motion":
+        return None
+    return motion_lib.MotionConfig(residual=b.motion_residual, lr_scale=b.motion_lr_scale, l2=b.motion_l2,
+                                   smooth=b.motion_smooth)
+
+
+def breathing_state(cfg: Config, sweep: Sweep) -> np.ndarray | None:
+    """``[N]`` breathing state (mm) of every frame for ``breathing=motion``, else ``None``.
+
+    Raises:
+      BreathingPhaseError: the sweep has no trajectory, or its AP trace has no exhale minimum.
+    """
+    if cfg.breathing.mode != "motion":
+        return None
+    from inrjax.breathing.phase import BreathingPhaseError, breathing_state_mm
+
+    if sweep.trajectory is None:
+        raise BreathingPhaseError("breathing=motion: the sweep has no probe-tip trajectory to take the "
+                                  "breathing state from")
+    return breathing_state_mm(sweep.trajectory, sweep.timestamps)[0]
+
+
+def corrected_poses(W_T_I: np.ndarray, breath_mm: np.ndarray | None, params: dict) -> np.ndarray:
+    """``[N, 4, 4]`` poses moved to the exhale reference by a fit's motion correction (as is without one)."""
+    if breath_mm is None or not isinstance(params, dict) or "motion" not in params:
+        return W_T_I
+    m = jax.device_get(params["motion"])
+    shift = np.asarray(motion_lib.shift_mm(m, breath_mm, np.arange(len(breath_mm))), np.float64)
+    out = np.array(W_T_I, np.float64, copy=True)
+    out[:, :3, 3] -= shift
+    return out
+
+
 def fingerprint(cfg: Config, sweep: Sweep) -> dict[str, Any]:
-    """What a checkpoint must match to be resumed: model, schedule, seed and data identity."""
+    """What a checkpoint must match to be resumed: model, schedule, seed and data identity
+    (and, for ``breathing=motion``, the correction's settings: its params are in the state)."""
     h = hashlib.sha256()
     for a in (sweep.frames, sweep.labels, sweep.W_T_I):
         h.update(np.ascontiguousarray(a).tobytes())
-    return {"inr": dataclasses.asdict(cfg.inr), "train": dataclasses.asdict(cfg.train), "seed": cfg.seed,
-            "seeds": cfg.seeds,
-            "data": dataclasses.asdict(cfg.data), "data_sha256": h.hexdigest()}
+    out = {"inr": dataclasses.asdict(cfg.inr), "train": dataclasses.asdict(cfg.train), "seed": cfg.seed,
+           "seeds": cfg.seeds,
+           "data": dataclasses.asdict(cfg.data), "data_sha256": h.hexdigest()}
+    if cfg.breathing.mode == "motion":
+        out["breathing"] = dataclasses.asdict(cfg.breathing)
+    return out
 
 
 def equivalent_radius_mm(fg_prob: np.ndarray, grid: Grid, axis: int = 1, level: float = 0.5,
@@ -153,12 +201,18 @@ def equivalent_radius_mm(fg_prob: np.ndarray, grid: Grid, axis: int = 1, level: 
     return np.sqrt(area[lo:hi] / np.pi)
 
 
-def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray) -> dict[str, float]:
-    """Intensity PSNR (peak 1) and label Dice on the held-out frames' in-fan pixels."""
+def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray,
+                     breath_mm: np.ndarray | None = None) -> dict[str, float]:
+    """Intensity PSNR (peak 1) and label Dice on the held-out frames' in-fan pixels.
+
+    With a motion correction (``breath_mm``), each held-out frame is first moved to the exhale
+    reference (its residual translation is the one the smoothness prior interpolated).
+    """
     if not mask.any():
         return {}
     fan = calibration.fan_mask(sweep.geometry)
-    pts = synthetic.frame_world_points(sweep.W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
+    W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.params)
+    pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
     p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)
     ip, logits = jax.device_get(jax.jit(fit_apply)(state.params, p.astype(np.float32)))
     target = sweep.frames[mask][:, fan].reshape(-1)
@@ -290,7 +344,7 @@ def fit_seeds(cfg: Config, fit, data, store) -> tuple[list[FitState], list[dict[
     """
     seeds = max(1, int(cfg.seeds))
     keys = [jax.random.fold_in(jax.random.PRNGKey(cfg.seed + s), 0) for s in range(seeds)]
-    hyper = Hyper.from_config(train_config(cfg))
+    hyper = Hyper.from_config(train_config(cfg), motion_config(cfg))
     run = dict(checkpoints=store, progress=cfg.progress)
     if seeds == 1:
         state, history = run_fit(fit, data, keys[0], hyper, **run)
@@ -300,6 +354,24 @@ def fit_seeds(cfg: Config, fit, data, store) -> tuple[list[FitState], list[dict[
     stacked = jax.tree.map(lambda x: jnp.stack([x] * seeds), hyper)
     state, history = run_fit(fit, stack_fit_data([data] * seeds), jnp.stack(keys), stacked, cohort=True, **run)
     return [jax.tree.map(lambda x, i=i: x[i], state) for i in range(seeds)], history
+
+
+def motion_metrics(states: list[FitState], breath_mm: np.ndarray, train_mask: np.ndarray,
+                   truth: Truth) -> dict[str, Any]:
+    """``motion_w`` (seed mean) and residual stats of the learned correction, the breathing state's
+    range, and the truth's ``motion_w_true`` / ``motion_w_error`` where known."""
+    per_seed = [motion_lib.summary(jax.device_get(st.params["motion"]), np.flatnonzero(train_mask)) for st in states]
+    out: dict[str, Any] = {"motion_w": np.mean([m["motion_w"] for m in per_seed], 0).tolist()}
+    if len(per_seed) > 1:
+        out["motion_w_seeds"] = [m["motion_w"] for m in per_seed]
+    for k in ("motion_delta_rms_mm", "motion_delta_max_mm"):
+        if k in per_seed[0]:
+            out[k] = float(np.mean([m[k] for m in per_seed]))
+    out.update(breath_state_max_mm=float(np.max(breath_mm)), breath_state_min_mm=float(np.min(breath_mm)))
+    if truth.motion_w is not None:
+        out["motion_w_true"] = list(truth.motion_w)
+        out["motion_w_error"] = float(np.linalg.norm(np.asarray(out["motion_w"]) - np.asarray(truth.motion_w)))
+    return out
 
 
 def seed_summary(per_seed: list[dict[str, Any]]) -> dict[str, Any]:
@@ -354,12 +426,14 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     labels, semantic_weight, qc_info = quality_check(cfg, sweep, train_mask)
     write_selection(out / "selection.npz", sweep, train_mask, held, semantic_weight)
     train_sweep = sweep.replace(labels=labels)
-    data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight)
+    breath = breathing_state(cfg, sweep)
+    data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
     # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
     # (same loss, ~2/3 of the work for a convex probe).
     fit = make_fit(mcfg, tcfg, sweep.num_frames, sweep.image_shape,
-                   pixels_per_slice=int(data.num_pixels) if tcfg.batch == "slice" else None)
+                   pixels_per_slice=int(data.num_pixels) if tcfg.batch == "slice" else None,
+                   motion=motion_config(cfg))
     store = None
     if cfg.checkpoint:
         ckpt_dir = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
@@ -373,12 +447,17 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
-    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held) for st in states]))
+    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
+    if breath is not None:
+        metrics.update(motion_metrics(states, breath, train_mask, truth))
 
     fan = calibration.fan_mask(sweep.geometry)
-    lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
+    # The canonical (exhale) field is supported where the corrected frames lie (seed 0's correction);
+    # compounding of the same frames uses the same corrected poses.
+    ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].params)
+    lo, hi = bounding_box_mm(ref_W_T_I[train_mask], fan)
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
-    covered = coverage_mask(sweep.W_T_I[train_mask], fan, grid)
+    covered = coverage_mask(ref_W_T_I[train_mask], fan, grid)
     fgs = []
     for i, st in enumerate(states):
         intensity, probs = sample_field(fit.apply, st.params, st.center_mm, st.half_extent_mm, grid,
@@ -408,7 +487,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_mm=truth.max_diameter_mm)
     compounded = None
     if cfg.baseline.enabled:
-        compounded = compounded_probability(cfg, sweep, labels, train_mask, grid)
+        compounded = compounded_probability(cfg, sweep.replace(W_T_I=ref_W_T_I), labels, train_mask, grid)
         write_volumes(cfg, out, grid, compounding_label_prob=compounded)
     if cfg.sampling.write_npz:
         write_fields(out / "fields.npz", grid, fgs, compounded, covered)

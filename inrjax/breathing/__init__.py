@@ -3,6 +3,7 @@
 from inrjax.breathing.phase import (
     BreathingPhaseError,
     NoExhaleMinimaError,
+    breathing_state_mm,
     button_mask,
     exhale_mask,
     exhale_minima,
@@ -11,6 +12,6 @@ from inrjax.breathing.phase import (
 from inrjax.breathing.qc import QCError, QCResult, clean_labels, largest_component, segmentation_qc
 
 __all__ = [
-    "BreathingPhaseError", "NoExhaleMinimaError", "button_mask", "exhale_mask", "exhale_minima",
+    "BreathingPhaseError", "NoExhaleMinimaError", "breathing_state_mm", "button_mask", "exhale_mask", "exhale_minima",
     "phase_mask", "QCError", "QCResult", "clean_labels", "largest_component", "segmentation_qc",
 ]

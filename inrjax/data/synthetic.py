@@ -90,11 +90,15 @@ def tube_sweep(
     breathing_mm: float = 0.0,
     breathing_period_s: float = 4.0,
     start_y_mm: float = 0.0,
+    motion_w: tuple[float, float, float] = (0.0, 0.0, 1.0),
 ) -> tuple[Sweep, TubePhantom]:
     """Sweep a convex probe along the tube, centred on it, one transverse frame per step.
 
     With ``breathing_mm > 0`` the anatomy moves up (+z) by the Lujan offset while the
     recorded probe poses stay rigid, as a rigid tracker with a fixed probe would see.
+    The skin (and ``trajectory``) rises by the offset ``d(t)`` along +z; the tube moves by
+    ``d(t) * motion_w`` (default: with the skin), as the simulator's anatomy moves by
+    ``d(t) * (0, -cc_per_ap, ap_fraction)``.
 
     Returns:
       ``(sweep, phantom)``: frames ``[N, H, W]`` in [0, 1], labels (1 = aorta), and the truth.
@@ -110,7 +114,7 @@ def tube_sweep(
     W_T_I = W_T_P @ P_T_I
     pts = frame_world_points(W_T_I, geometry.height_px, geometry.width_px)
     offset = breathing_offset_mm(t, breathing_mm, breathing_period_s)
-    pts_anatomy = pts - np.array([0.0, 0.0, 1.0]) * offset[:, None, None, None]
+    pts_anatomy = pts - np.asarray(motion_w, np.float64) * offset[:, None, None, None]
     fan = calibration.fan_mask(geometry)
     frames = (phantom.intensity(pts_anatomy) * fan).astype(np.float32)
     labels = (phantom.label(pts_anatomy) * fan).astype(np.int32)

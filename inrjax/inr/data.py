@@ -34,6 +34,8 @@ class FitData:
       pixel_weight: ``[H*W]`` float32, 1 inside the fan, 0 outside.
       semantic_weight: ``[N]`` float32, QC weight of each slice's label loss.
       center_mm, half_extent_mm: ``[3]`` float32, world mm <-> [-1, 1]^3.
+      breath_mm: ``[N]`` float32, breathing state of each frame, mm (0 at exhale); read only by
+        a fit with a motion correction (:mod:`inrjax.inr.motion`).
     """
 
     frames: jnp.ndarray
@@ -47,6 +49,7 @@ class FitData:
     semantic_weight: jnp.ndarray
     center_mm: jnp.ndarray
     half_extent_mm: jnp.ndarray
+    breath_mm: jnp.ndarray
 
     @property
     def image_shape(self) -> tuple[int, int]:
@@ -83,6 +86,7 @@ def make_fit_data(
     semantic_weight: np.ndarray | None = None,
     pixel_mask: np.ndarray | None = None,
     normalise_by: tuple[np.ndarray, np.ndarray] | None = None,
+    breath_mm: np.ndarray | None = None,
 ) -> FitData:
     """Pack a sweep for fitting.
 
@@ -92,6 +96,7 @@ def make_fit_data(
       semantic_weight: ``[N]`` float, per-slice label-loss weight (QC); default 1.
       pixel_mask: ``[H, W]`` bool, pixels that carry data; default the probe's fan.
       normalise_by: ``(center, half_extent)``; default from the training slices' bounding box.
+      breath_mm: ``[N]`` breathing state per frame, mm (motion model); default 0.
     """
     n = sweep.num_frames
     train_mask = np.asarray(sweep.valid if train_mask is None else train_mask, bool) & sweep.valid
@@ -104,6 +109,9 @@ def make_fit_data(
     h, w = sweep.image_shape
     if pixel_mask.shape != (h, w):
         raise ValueError(f"make_fit_data: pixel_mask shape {pixel_mask.shape}, expected {(h, w)}")
+    breath_mm = np.zeros(n, np.float32) if breath_mm is None else np.asarray(breath_mm, np.float32)
+    if breath_mm.shape != (n,) or not np.isfinite(breath_mm).all():
+        raise ValueError(f"make_fit_data: breath_mm must be [{n}] finite mm, got shape {breath_mm.shape}")
     if normalise_by is None:
         normalise_by = normalisation(*bounding_box_mm(sweep.W_T_I[train_mask], pixel_mask))
     slices = np.flatnonzero(train_mask)
@@ -124,6 +132,7 @@ def make_fit_data(
         semantic_weight=jnp.asarray(semantic_weight),
         center_mm=jnp.asarray(normalise_by[0], jnp.float32),
         half_extent_mm=jnp.asarray(normalise_by[1], jnp.float32),
+        breath_mm=jnp.asarray(breath_mm),
     )
 
 
@@ -138,7 +147,7 @@ def pad_fit_data(data: FitData, num_frames: int) -> FitData:
     return data.replace(
         frames=pad(data.frames), labels=pad(data.labels),
         W_T_I=jnp.concatenate([data.W_T_I, eye]), slice_table=pad(data.slice_table),
-        semantic_weight=pad(data.semantic_weight),
+        semantic_weight=pad(data.semantic_weight), breath_mm=pad(data.breath_mm),
     )
 
 

@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import optax
 
 from inrjax.inr.data import FitData
+from inrjax.inr import motion as motion_lib
 from inrjax.inr.losses import masked_loss
 from inrjax.inr.siren import ModelConfig, make_field
 
@@ -63,14 +64,24 @@ class TrainConfig:
 
 @flax.struct.dataclass
 class Hyper:
-    """Continuous knobs, traced, so they can be vmapped over (STYLE habit 3)."""
+    """Continuous knobs, traced, so they can be vmapped over (STYLE habit 3).
+
+    ``motion_*``: the breathing correction's lr scale and regulariser weights
+    (:class:`~inrjax.inr.motion.MotionConfig`); read only by a fit made with ``motion=``.
+    """
 
     lr: jnp.ndarray
     semantic_lambda: jnp.ndarray
+    motion_lr_scale: jnp.ndarray = 0.0
+    motion_l2: jnp.ndarray = 0.0
+    motion_smooth: jnp.ndarray = 0.0
 
     @classmethod
-    def from_config(cls, cfg: TrainConfig) -> "Hyper":
-        return cls(lr=jnp.asarray(cfg.lr, jnp.float32), semantic_lambda=jnp.asarray(cfg.semantic_lambda, jnp.float32))
+    def from_config(cls, cfg: TrainConfig, motion: motion_lib.MotionConfig | None = None) -> "Hyper":
+        m = motion or motion_lib.MotionConfig(lr_scale=0.0, l2=0.0, smooth=0.0)
+        f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+        return cls(lr=f32(cfg.lr), semantic_lambda=f32(cfg.semantic_lambda), motion_lr_scale=f32(m.lr_scale),
+                   motion_l2=f32(m.l2), motion_smooth=f32(m.smooth))
 
 
 @flax.struct.dataclass
@@ -78,7 +89,8 @@ class FitState:
     """Everything a fit needs to continue: checkpointed whole.
 
     Attributes:
-      params: Flax params of :class:`~inrjax.inr.siren.Field`.
+      params: Flax params of :class:`~inrjax.inr.siren.Field`; with a motion correction
+        ``{"field": <those>, "motion": {"w", "delta"}}`` (one optax state over both).
       opt_state: optax state.
       step: ``[]`` int32, optimiser steps scheduled so far (padding steps included).
       key: the fit's root PRNG key (raw uint32 ``[2]``).
@@ -124,7 +136,7 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
 
 
 def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int],
-             pixels_per_slice: int | None = None) -> Fit:
+             pixels_per_slice: int | None = None, motion: motion_lib.MotionConfig | None = None) -> Fit:
     """Build the pure functions of one fit.
 
     Args:
@@ -137,8 +149,17 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         Pass ``int(data.num_pixels)`` (the largest over a cohort). The loss is the same (the
         out-of-fan pixels have weight 0), the work is the fan's fraction of it (2/3 for the
         default convex probe). Default ``None``: every pixel, as the paper writes it.
+      motion: fit every frame with a breathing correction (:mod:`inrjax.inr.motion`): frame
+        ``i``'s points move by ``-(FitData.breath_mm[i] w + delta_i)`` before the field sees
+        them. ``Fit.apply`` is then the canonical (exhale) field of ``params["field"]``; its
+        knobs come from ``Hyper.from_config(train_cfg, motion)``. ``None``: the plain model.
     """
-    init_params, apply = make_field(model_cfg)
+    init_field, field_apply = make_field(model_cfg)
+    if motion is None:
+        apply = field_apply
+    else:
+        def apply(params, p):
+            return field_apply(params["field"], p)
     h, w = image_shape
     if pixels_per_slice is not None and not 0 < pixels_per_slice <= h * w:
         raise ValueError(f"make_fit: pixels_per_slice={pixels_per_slice} not in (0, {h * w}]")
@@ -160,7 +181,9 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
 
     def init(key: jax.Array, data: FitData, hyper: Hyper) -> FitState:
         k_params, k_train = jax.random.split(key)
-        params = init_params(k_params)
+        params = init_field(k_params)
+        if motion is not None:  # the field's init is the plain model's (same key)
+            params = {"field": params, "motion": motion_lib.init_params(num_slots, motion)}
         opt = make_optimizer(hyper, train_cfg, total_steps)
         return FitState(
             params=params, opt_state=opt.init(params), step=jnp.asarray(0, jnp.int32),
@@ -178,15 +201,20 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         r = jnp.where(slots < data.num_slices, r, 2.0)  # padding slots sort last
         return jnp.argsort(r)
 
-    def to_unit(data: FitData, T: jnp.ndarray, u: jnp.ndarray, v: jnp.ndarray) -> jnp.ndarray:
-        """Pixels ``(u, v)`` of frame(s) ``T [..., 4, 4]`` -> [-1, 1]^3.
+    def to_world(T: jnp.ndarray, u: jnp.ndarray, v: jnp.ndarray) -> jnp.ndarray:
+        """Pixels ``(u, v)`` of frame(s) ``T [..., 4, 4]`` -> world mm ``[..., 3]``.
 
         Written as multiply-adds, not a dot: a dot would follow ``jax_default_matmul_precision``
         and under bf16/tf32 put ~0.1-0.4 mm of error on the coordinates themselves.
         """
         u = u.astype(jnp.float32)[..., None]
         v = v.astype(jnp.float32)[..., None]
-        world = T[..., :3, 0] * u + T[..., :3, 1] * v + T[..., :3, 3]
+        return T[..., :3, 0] * u + T[..., :3, 1] * v + T[..., :3, 3]
+
+    def to_unit(params, data: FitData, world: jnp.ndarray, sid: jnp.ndarray) -> jnp.ndarray:
+        """World mm ``[B, 3]`` of frames ``sid [B]`` -> [-1, 1]^3, breathing-corrected with motion."""
+        if motion is not None:
+            world = world - motion_lib.shift_mm(params["motion"], data.breath_mm[sid], sid)
         return normalise(world, data.center_mm, data.half_extent_mm)
 
     def slice_batch(data: FitData, sid: jnp.ndarray):
@@ -197,9 +225,9 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         else:
             pix = data.pixel_table[:pixels_per_slice]
             pw = (jnp.arange(pixels_per_slice) < data.num_pixels).astype(jnp.float32)
-        p = to_unit(data, data.W_T_I[sid], pix % w, pix // w)
+        world = to_world(data.W_T_I[sid], pix % w, pix // w)
         sw = jnp.broadcast_to(data.semantic_weight[sid], pix.shape)
-        return p, frame[pix], label[pix], pw, sw
+        return world, jnp.broadcast_to(sid, pix.shape), frame[pix], label[pix], pw, sw
 
     def pixel_batch(data: FitData, key: jax.Array, step: jnp.ndarray):
         """``batch_size`` pixels drawn uniformly over the training slices and the fan."""
@@ -212,20 +240,26 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         j = jnp.minimum(j, data.num_pixels - 1)
         sid, pix = data.slice_table[i], data.pixel_table[j]
         v, u = pix // w, pix % w
-        p = to_unit(data, data.W_T_I[sid], u, v)
-        return p, data.frames[sid, v, u], data.labels[sid, v, u], jnp.ones(b, jnp.float32), data.semantic_weight[sid]
+        world = to_world(data.W_T_I[sid], u, v)
+        return (world, sid, data.frames[sid, v, u], data.labels[sid, v, u], jnp.ones(b, jnp.float32),
+                data.semantic_weight[sid])
 
-    def update(state: FitState, hyper: Hyper, batch):
-        """One Adam step on ``batch = (p, intensity, label, pixel_weight, semantic_weight)``."""
-        p, it, lt, pw, sw = batch
+    def update(state: FitState, data: FitData, hyper: Hyper, batch):
+        """One Adam step on ``batch = (world mm, frame, intensity, label, pixel_weight, semantic_weight)``."""
+        world, sid, it, lt, pw, sw = batch
 
         def loss_fn(params):
-            ip, logits = apply(params, p)
-            return masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
+            ip, logits = apply(params, to_unit(params, data, world, sid))
+            loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
+            if motion is not None:
+                loss = loss + motion_lib.regulariser(params["motion"], hyper.motion_l2, hyper.motion_smooth)
+            return loss, parts
 
         (loss, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params)
         opt = make_optimizer(hyper, train_cfg, total_steps)
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
+        if motion is not None:  # the correction's own learning rate (0: frozen at zero)
+            updates = {**updates, "motion": jax.tree.map(lambda u: u * hyper.motion_lr_scale, updates["motion"])}
         params = optax.apply_updates(state.params, updates)
         return state.replace(params=params, opt_state=opt_state), {"loss": loss, **parts}
 
@@ -240,11 +274,11 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             zero = jnp.zeros((), jnp.float32)
             return s, {"loss": zero, "mse": zero, "ce": zero}
 
-        state, m = jax.lax.cond(active, lambda s: update(s, hyper, slice_batch(data, sid)), skip, state)
+        state, m = jax.lax.cond(active, lambda s: update(s, data, hyper, slice_batch(data, sid)), skip, state)
         return state.replace(step=state.step + 1), {**m, "active": active.astype(jnp.float32)}
 
     def pixel_step(state: FitState, data: FitData, hyper: Hyper):
-        state, m = update(state, hyper, pixel_batch(data, state.key, state.step))
+        state, m = update(state, data, hyper, pixel_batch(data, state.key, state.step))
         return state.replace(step=state.step + 1), {**m, "active": jnp.ones((), jnp.float32)}
 
     def run_chunk(state: FitState, data: FitData, hyper: Hyper):

@@ -1,0 +1,84 @@
+"""Breathing correction of a 4D fit: every frame mapped to the exhale reference (issue 10).
+
+A frame recorded at breathing state ``s_i`` (mm of skin displacement from exhale, from the
+probe trajectory: :func:`inrjax.breathing.phase.breathing_state_mm`) sees the anatomy moved by
+``s_i w`` (the simulator's truth: ``w = (0, -cc_per_ap, ap_fraction)`` in the patient frame).
+Its pixel at world point ``p`` (mm) is therefore explained by the canonical (exhale) field at
+
+    q = p - s_i w - delta_i,
+
+with ``w`` ``[3]`` (mm per mm of breathing state) learned for the sweep and ``delta_i`` ``[3]``
+(mm) an optional per-frame residual translation (breathing that the probe trace misses:
+hysteresis, a probe lagging the skin). Both start at zero, so the fit begins as the plain
+model. A translation per frame cannot fold the anatomy (its Jacobian is the identity); the
+residuals are kept small and smooth in time by
+
+    R = l2 * mean_i |delta_i|^2 + smooth * mean_i |delta_{i-1} - 2 delta_i + delta_{i+1}|^2,
+
+which also interpolates the residual of a frame that does not train (held out). The
+canonical INR is sampled at ``s = 0``, so sampling, meshing and scoring are unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionConfig:
+    """The correction's settings.
+
+    Attributes:
+      residual: learn the per-frame translations ``delta_i`` (static: it adds ``[N, 3]`` params).
+      lr_scale: learning rate of the correction relative to the field's (``w`` has to travel
+        ~1 mm/mm within the schedule; 0 freezes it at zero = the plain model).
+      l2: weight of the residuals' mean squared magnitude, per mm^2.
+      smooth: weight of their mean squared second difference over frames, per mm^2.
+    """
+
+    residual: bool = True
+    lr_scale: float = 10.0
+    l2: float = 1e-3
+    smooth: float = 1e-1
+
+
+def init_params(num_slots: int, cfg: MotionConfig) -> dict:
+    """Zero correction: ``{"w": [3], "delta": [N, 3]}`` (``delta`` only with ``cfg.residual``)."""
+    p = {"w": jnp.zeros(3, jnp.float32)}
+    if cfg.residual:
+        p["delta"] = jnp.zeros((num_slots, 3), jnp.float32)
+    return p
+
+
+def shift_mm(params: dict, state_mm: jnp.ndarray, sid: jnp.ndarray) -> jnp.ndarray:
+    """``[..., 3]`` displacement (mm) of the anatomy in frames ``sid [...]`` at states ``state_mm [...]``."""
+    out = jnp.asarray(state_mm, jnp.float32)[..., None] * params["w"]
+    if "delta" in params:
+        out = out + params["delta"][sid]
+    return out
+
+
+def regulariser(params: dict, l2: jnp.ndarray, smooth: jnp.ndarray) -> jnp.ndarray:
+    """``R`` of the module docstring (0 without residuals)."""
+    if "delta" not in params:
+        return jnp.zeros((), jnp.float32)
+    d = params["delta"]
+    second = d[2:] - 2.0 * d[1:-1] + d[:-2]
+    return l2 * jnp.mean(jnp.sum(d**2, -1)) + smooth * jnp.mean(jnp.sum(second**2, -1))
+
+
+def summary(params: dict, frames: jnp.ndarray | None = None) -> dict:
+    """Host-side numbers for ``metrics.json``: ``motion_w`` and the residuals' RMS / max (mm)."""
+    import numpy as np
+
+    out = {"motion_w": [float(x) for x in np.asarray(params["w"])]}
+    if "delta" in params:
+        d = np.asarray(params["delta"])
+        if frames is not None:
+            d = d[np.asarray(frames)]
+        n = np.linalg.norm(d, axis=-1)
+        out.update(motion_delta_rms_mm=float(np.sqrt(np.mean(n**2))), motion_delta_max_mm=float(n.max()),
+                   motion_delta_mean_mm=[float(x) for x in d.mean(0)])
+    return out
