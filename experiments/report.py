@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from experiments import tables
-from experiments.figures import ablations, bars, renders, trajectory
+from experiments.figures import ablations, bars, motion, renders, trajectory
 
 TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
 ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh")
@@ -59,6 +59,14 @@ def main(argv: list[str] | None = None) -> int:
         done.append("no_compensation")
     else:
         skipped.append("no_compensation")
+    d = newest_run(a.root, "motion_vs_gating")
+    if d is None:
+        skipped.append("motion_vs_gating")
+    else:
+        tables.main(["motion_vs_gating", str(d), "--readme", str(a.readme),
+                     "--command", "python -m inrjax -m experiment=motion_vs_gating"])
+        motion.main([str(d), "--out", str(a.figures / "motion_vs_gating.png")])
+        done.append("motion_vs_gating")
     for exp in ABLATIONS:
         d = newest_run(a.root, exp)
         if d is None:

@@ -2,6 +2,7 @@
 
     python -m experiments.tables table1 multirun/table1/<date>/<time> [--no-comp multirun/no_compensation/...]
     python -m experiments.tables ablation multirun/ablate_encoding/<date>/<time>
+    python -m experiments.tables motion_vs_gating multirun/motion_vs_gating/<date>/<time>
     add --readme experiments/README.md to put the table (between its markers) into the README
 
 Every number comes from the runs' ``metrics.json``; nothing here is typed by hand.
@@ -131,6 +132,89 @@ def no_compensation_table(runs: list[Run], table1_runs: list[Run]) -> str:
     return markdown(header, rows)
 
 
+# breathing modes of motion_vs_gating, in table order, and their names
+COMPENSATION = ("exhale", "none", "motion")
+COMPENSATION_NAMES = {"exhale": "exhale gating", "none": "all frames, no compensation",
+                      "motion": "all frames, motion model"}
+MOTION_COLUMNS = (
+    ("assd_mm", "ASSD (mm)", "{:.2f}"),
+    ("hd95_mm", "HD95 (mm)", "{:.2f}"),
+    ("dice", "Dice", "{:.3f}"),
+    ("laplacian_mean_mm", "roughness mean (mm)", "{:.3f}"),
+    ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
+    ("volume_change", "volume change", "{:+.1%}"),
+)
+
+
+def by_volunteer(runs: list[Run]) -> dict[str, dict[str, Run]]:
+    """``{volunteer: {breathing mode: run}}``, volunteers in name order (v1, v2 before r1.. by name)."""
+    out: dict[str, dict[str, Run]] = {}
+    for r in sorted(runs, key=lambda r: (r.volunteer[0] != "v", r.volunteer)):
+        out.setdefault(r.volunteer, {})[r.filter] = r
+    return out
+
+
+def _num(method: dict[str, Any], key: str) -> float | None:
+    v = method.get(key)
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def _w(v) -> str:
+    return "(" + ", ".join(f"{x:+.2f}" for x in v) + ")" if isinstance(v, list) else "-"
+
+
+def motion_vs_gating_table(runs: list[Run]) -> str:
+    """Per volunteer, the INR of each breathing compensation: accuracy, roughness, diameter, and
+    for the motion model its learned ``w`` against the simulator's."""
+    header = ["volunteer", "frames", "train frames"] + [c[1] for c in MOTION_COLUMNS] + [
+        "learned w (mm/mm)", "true w (mm/mm)"]
+    rows = []
+    for vol, modes in by_volunteer(runs).items():
+        for mode in COMPENSATION:
+            r = modes.get(mode)
+            if r is None:
+                continue
+            inr = r.method("inr")
+            cells = [fmt(inr, k, spec) for k, _, spec in MOTION_COLUMNS]
+            if "mesh_error" in inr:
+                cells[0] = f"mesh failed: {inr['mesh_error'][:40]}"
+            rows.append([vol.upper(), COMPENSATION_NAMES.get(mode, mode), str(r.metrics.get("train_frames", "-"))]
+                        + cells + [_w(r.metrics.get("motion_w")), _w(r.metrics.get("motion_w_true"))])
+    return markdown(header, rows)
+
+
+def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
+    """Issue 10's acceptance, per volunteer and overall: the motion model's ASSD and |diameter
+    error| below gating's, at similar or lower roughness (within 10 % of gating's or below)."""
+    out, wins = [], {"assd_mm": 0, "diameter_error_mm": 0, "both": 0}
+    vols = by_volunteer(runs)
+    n = 0
+    for vol, modes in vols.items():
+        if "motion" not in modes or "exhale" not in modes:
+            continue
+        n += 1
+        mo, ga = modes["motion"].method("inr"), modes["exhale"].method("inr")
+        a = (_num(mo, "assd_mm"), _num(ga, "assd_mm"))
+        d = (_num(mo, "diameter_error_mm"), _num(ga, "diameter_error_mm"))
+        ro = (_num(mo, "laplacian_mean_mm"), _num(ga, "laplacian_mean_mm"))
+        win_a = None not in a and a[0] < a[1]
+        win_d = None not in d and abs(d[0]) < abs(d[1])
+        wins["assd_mm"] += win_a
+        wins["diameter_error_mm"] += win_d
+        wins["both"] += win_a and win_d
+        f = lambda v, spec: "-" if v is None else spec.format(v)  # noqa: E731
+        out.append((f"{vol.upper()}: motion ASSD lower than gating's", win_a,
+                    f"{f(a[0], '{:.2f}')} vs {f(a[1], '{:.2f}')} mm"))
+        out.append((f"{vol.upper()}: motion |diameter error| lower than gating's", win_d,
+                    f"{f(d[0], '{:+.2f}')} vs {f(d[1], '{:+.2f}')} mm"))
+        out.append((f"{vol.upper()}: motion roughness similar (within 10 %) or lower", None not in ro
+                    and ro[0] <= 1.1 * ro[1], f"{f(ro[0], '{:.3f}')} vs {f(ro[1], '{:.3f}')} mm"))
+    out.append((f"motion beats gating on ASSD and diameter error on at least 4 of the {n} volunteers",
+                wins["both"] >= 4, f"ASSD {wins['assd_mm']}/{n}, diameter {wins['diameter_error_mm']}/{n}, "
+                                  f"both {wins['both']}/{n}"))
+    return out
+
+
 def swept_keys(runs: list[Run]) -> list[str]:
     """Override keys whose value differs between runs (what an ablation grid varied)."""
     values: dict[str, set] = {}
@@ -181,7 +265,7 @@ def put_in_readme(readme: Path, name: str, body: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=("table1", "ablation", "no_compensation"))
+    ap.add_argument("kind", choices=("table1", "ablation", "no_compensation", "motion_vs_gating"))
     ap.add_argument("runs", nargs="+", help="run or multirun directories")
     ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
     ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
@@ -196,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"{findings_markdown(findings(runs, nc))}")
     elif a.kind == "no_compensation":
         body = no_compensation_table(runs, find_runs(*a.table1) if a.table1 else [])
+    elif a.kind == "motion_vs_gating":
+        body = (f"{motion_vs_gating_table(runs)}\n\nFindings (issue 10 acceptance; roughness and accuracy "
+                f"of the INR mesh):\n\n{findings_markdown(motion_findings(runs))}")
     else:
         body = ablation_table(runs)
     facts = run_facts(runs)

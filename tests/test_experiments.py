@@ -146,3 +146,35 @@ def test_report_rebuilds_readme_and_figures(table1_dir, tmp_path):
     assert "<!-- BEGIN table1 -->" in readme.read_text()
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == [
         "table1_bars.png", "table1_renders.png", "table1_trajectory.png"]
+
+
+def _fake_run(root: Path, vol: str, mode: str, assd: float, diam_err: float, rough: float) -> None:
+    d = root / f"{vol}_{mode}"
+    d.mkdir(parents=True)
+    inr = {"assd_mm": assd, "hd95_mm": 2 * assd, "dice": 0.9, "laplacian_mean_mm": rough,
+           "diameter_error_mm": diam_err, "volume_change": -0.05}
+    extra = {"motion_w": [0.0, -0.1, 0.55], "motion_w_true": [0.0, -0.8, 0.6]} if mode == "motion" else {}
+    (d / "metrics.json").write_text(json.dumps({"train_frames": 400, "methods": {"inr": inr}, **extra}))
+    (d / "config.json").write_text(json.dumps({"volunteer": {"name": vol, "breathing": {"mode": "free"}},
+                                               "data": {"kind": "sim"}, "breathing": {"mode": mode}}))
+
+
+def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):
+    from experiments.figures import motion
+
+    # motion wins ASSD and diameter on v1, v2, r1; loses the diameter on r2
+    for vol, mo, ga in (("v1", (0.5, 0.2), (0.6, 0.5)), ("v2", (0.5, -0.2), (0.7, 1.0)),
+                        ("r1", (0.4, 0.1), (0.5, -0.3)), ("r2", (0.4, 0.9), (0.5, 0.3))):
+        _fake_run(tmp_path, vol, "motion", *mo, rough=0.2)
+        _fake_run(tmp_path, vol, "exhale", *ga, rough=0.2)
+        _fake_run(tmp_path, vol, "none", 1.0, 2.0, rough=0.2)
+    runs = find_runs(tmp_path)
+    body = tables.motion_vs_gating_table(runs)
+    assert body.count("\n") == 1 + 3 * 4 and body.index("| V1 |") < body.index("| R1 |")
+    assert "(+0.00, -0.10, +0.55)" in body and "(+0.00, -0.80, +0.60)" in body
+    found = {s: ok for s, ok, _ in tables.motion_findings(runs)}
+    assert found["R2: motion |diameter error| lower than gating's"] is False
+    assert found["V1: motion ASSD lower than gating's"] is True
+    assert found["motion beats gating on ASSD and diameter error on at least 4 of the 4 volunteers"] is False
+    motion.main([str(tmp_path), "--out", str(tmp_path / "m.png")])
+    assert (tmp_path / "m.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

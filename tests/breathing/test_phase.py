@@ -118,3 +118,23 @@ def test_phase_mask_on_synthetic_sweep_selects_exhale_frames():
     sweep = sweep.replace(button=np.arange(120) % 10 < 3)
     np.testing.assert_array_equal(phase.phase_mask(sweep, "button"), sweep.button)
     assert phase.phase_mask(sweep, "none").all()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_breathing_state_is_the_height_above_the_exhale_envelope(seed):
+    t, h, minima = make_trace(seed, trend=True)
+    breathing = make_trace(seed, trend=False)[1]  # the same cycles without the curved abdomen
+    s, found = phase.breathing_state_mm(np.stack([0 * h, 0 * h, h], -1), t)
+    assert np.array_equal(found, minima)
+    assert np.abs(s[minima]).max() < 1e-9  # 0 at every exhale end
+    inner = slice(minima[0], minima[-1] + 1)
+    # between the first and last exhale the envelope follows the 12 mm trend to a fraction of a mm
+    assert np.abs(s[inner] - breathing[inner]).max() < 0.3
+    assert np.abs(s - breathing).max() < 1.0  # and, continued linearly, beyond them
+
+
+def test_breathing_state_without_minima_names_the_problem():
+    t = np.arange(100) / FS_HZ
+    flat = np.stack([np.zeros(100), np.linspace(0, 50, 100), np.full(100, 3.0)], -1)
+    with pytest.raises(phase.NoExhaleMinimaError, match="breathing state for the motion model: .*no exhale minimum"):
+        phase.breathing_state_mm(flat, t)

@@ -1,0 +1,146 @@
+"""The breathing-corrected 4D fit (issue 10): recovers a known motion, starts as the plain model,
+vmaps over seeds, resumes exactly, and reports bad breathing input clearly."""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from inrjax import pipeline
+from inrjax.breathing.phase import NoExhaleMinimaError, breathing_state_mm
+from inrjax.config import Config, DataConfig
+from inrjax.data import calibration
+from inrjax.data.synthetic import default_geometry, tube_sweep
+from inrjax.inr import motion as motion_lib
+from inrjax.inr.data import bounding_box_mm, make_fit_data
+from inrjax.inr.loop import run_fit
+from inrjax.inr.siren import ModelConfig
+from inrjax.inr.train import Hyper, TrainConfig, make_fit
+from inrjax.io.checkpoints import CheckpointStore
+from inrjax.sampling.grid import Grid, sample_field
+
+TINY = ModelConfig(num_freqs=3, depth=2, width=32)
+W_TRUE = (0.4, 0.0, 0.7)  # the tube moves 0.4 mm laterally and 0.7 mm up per mm of skin rise
+
+
+def _breathing_sweep(num_frames=24, px=16, frame_rate_hz=4.0):
+    """A tube sweep breathing 5 mm with a 2.5 s period: exhale minima inside at 2.5 s, 5 s, ..."""
+    return tube_sweep(num_frames=num_frames, length_mm=1.5 * num_frames, geometry=default_geometry(px, px),
+                      breathing_mm=5.0, breathing_period_s=2.5, motion_w=W_TRUE, frame_rate_hz=frame_rate_hz)
+
+
+def _data(sweep):
+    s, _ = breathing_state_mm(sweep.trajectory, sweep.timestamps)
+    return make_fit_data(sweep, breath_mm=s), s
+
+
+def _radius_error(fit, state, sweep, breath, truth_mm):
+    W_T_I = pipeline.corrected_poses(sweep.W_T_I, breath, state.params)
+    lo, hi = bounding_box_mm(W_T_I, calibration.fan_mask(sweep.geometry))
+    grid = Grid.covering(lo, hi, 1.0)
+    _, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid, 65536)
+    r = pipeline.equivalent_radius_mm(1.0 - probs[..., 0], grid)
+    return float(abs(r.mean() - truth_mm))
+
+
+def test_motion_fit_recovers_w_and_beats_the_uncorrected_fit():
+    """Every frame of a breathing tube sweep: the correction learns w_true and the exhale tube's
+    radius comes out right, where the uncorrected fit of the same frames smears it."""
+    sweep, phantom = _breathing_sweep(num_frames=60, px=20, frame_rate_hz=10.0)
+    data, s = _data(sweep)
+    assert s.max() == pytest.approx(5.0, abs=0.05)
+    tc = TrainConfig(batch="pixels", batch_size=1024, steps=300, steps_per_chunk=300, lr=3e-3, lr_final_factor=0.1)
+    model = ModelConfig(num_freqs=4, depth=2, width=64)
+    mc = motion_lib.MotionConfig()
+    errs, w = {}, None
+    for name, m in (("motion", mc), ("plain", None)):
+        fit = make_fit(model, tc, sweep.num_frames, sweep.image_shape, motion=m)
+        state, _ = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc, m), progress=False)
+        errs[name] = _radius_error(fit, state, sweep, s if m else None, phantom.radius_mm)
+        if m:
+            w = np.asarray(state.params["motion"]["w"])
+    # x and z: across the tube; y runs along it, where a tube looks the same shifted (not observable)
+    np.testing.assert_allclose(w[[0, 2]], np.asarray(W_TRUE)[[0, 2]], atol=0.1)
+    assert errs["motion"] < 0.5 < 2.0 < errs["plain"], errs
+
+
+SMALL_TRAIN = {"pixels": TrainConfig(batch="pixels", batch_size=128, steps=40, steps_per_chunk=10),
+               "slice": TrainConfig(batch="slice", epochs=2, steps_per_chunk=48)}
+
+
+@functools.lru_cache(maxsize=None)
+def _small(batch: str):
+    """``(sweep, data, plain fit, motion fit)`` on the small breathing sweep, built once so the
+    tests below share compiled programs (the correction's lr and weights are traced knobs)."""
+    sweep, _ = _breathing_sweep()
+    data, _ = _data(sweep)
+    kw = dict(pixels_per_slice=int(data.num_pixels)) if batch == "slice" else {}
+    tc = SMALL_TRAIN[batch]
+    return (sweep, data, make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, **kw),
+            make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, motion=motion_lib.MotionConfig(), **kw))
+
+
+@pytest.mark.parametrize("batch", ["pixels", "slice"])
+def test_frozen_correction_is_the_plain_model(batch):
+    """Zero-initialised: with the correction's lr at 0 the field trains exactly as without it;
+    with its lr on, the correction moves (both batch kinds)."""
+    _, data, plain, motion = _small(batch)
+    tc = SMALL_TRAIN[batch]
+    frozen = motion_lib.MotionConfig(lr_scale=0.0)
+    a, _ = run_fit(plain, data, jax.random.PRNGKey(1), Hyper.from_config(tc), progress=False)
+    b, _ = run_fit(motion, data, jax.random.PRNGKey(1), Hyper.from_config(tc, frozen), progress=False)
+    assert not np.asarray(b.params["motion"]["w"]).any() and not np.asarray(b.params["motion"]["delta"]).any()
+    jax.tree.map(lambda x, y: np.testing.assert_array_equal(x, y), a.params, b.params["field"])
+    c, _ = run_fit(motion, data, jax.random.PRNGKey(1), Hyper.from_config(tc, motion_lib.MotionConfig()),
+                   progress=False)
+    assert np.abs(np.asarray(c.params["motion"]["w"])).max() > 1e-3
+
+
+def test_motion_seeds_vmapped_equal_separate_fits():
+    _, data, _, fit = _small("pixels")
+    hyper = Hyper.from_config(SMALL_TRAIN["pixels"], motion_lib.MotionConfig())
+    keys = [jax.random.PRNGKey(s) for s in range(2)]
+    singles = [run_fit(fit, data, k, hyper, progress=False)[0].params for k in keys]
+    stack = lambda *xs: jnp.stack(xs)  # noqa: E731
+    st, _ = run_fit(fit, jax.tree.map(stack, data, data), jnp.stack(keys), jax.tree.map(stack, hyper, hyper),
+                    cohort=True, progress=False)
+    for v in range(2):
+        jax.tree.map(lambda x, y: np.testing.assert_allclose(x[v], y, rtol=2e-4, atol=2e-5), st.params, singles[v])
+
+
+def test_motion_fit_resumes_exactly(tmp_path):
+    """The correction is part of the checkpointed state: stop after 2 of 4 chunks, resume, same result."""
+    _, data, _, fit = _small("pixels")
+    mc = motion_lib.MotionConfig()
+    hyper, key = Hyper.from_config(SMALL_TRAIN["pixels"], mc), jax.random.PRNGKey(2)
+    ref, ref_hist = run_fit(fit, data, key, hyper, progress=False)
+    store = lambda: CheckpointStore(tmp_path, {"motion": repr(mc)})  # noqa: E731
+    run_fit(fit, data, key, hyper, progress=False, checkpoints=store(), stop_after_chunks=2)
+    got, hist = run_fit(fit, data, key, hyper, progress=False, checkpoints=store())
+    assert len(hist) == len(ref_hist) == 4
+    for a, b in ((got.params, ref.params), (got.opt_state, ref.opt_state)):
+        jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=0, atol=1e-6), a, b)
+
+
+def test_motion_mode_needs_a_breathing_trace():
+    sweep, _ = _breathing_sweep()
+    cfg = Config(data=DataConfig())
+    cfg.breathing.mode = "motion"
+    with pytest.raises(ValueError, match="no probe-tip trajectory"):
+        pipeline.breathing_state(cfg, sweep.replace(trajectory=None))
+    still = sweep.replace(trajectory=sweep.trajectory * np.array([1.0, 1.0, 0.0]))  # probe never rises
+    with pytest.raises(NoExhaleMinimaError, match="breathing state for the motion model"):
+        pipeline.breathing_state(cfg, still)
+
+
+def test_regulariser_and_shift_by_hand():
+    p = {"w": jnp.array([0.0, -1.0, 0.5]), "delta": jnp.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 0, 0], [0, 0, 0]])}
+    np.testing.assert_allclose(motion_lib.shift_mm(p, jnp.array([2.0, 2.0]), jnp.array([0, 1])),
+                               [[0.0, -2.0, 1.0], [1.0, -2.0, 1.0]])
+    # mean |delta|^2 = 1/4; second differences of x = (0, 1, 0, 0): (-2, 1) -> mean square 2.5
+    assert float(motion_lib.regulariser(p, 1.0, 0.0)) == pytest.approx(0.25)
+    assert float(motion_lib.regulariser(p, 0.0, 1.0)) == pytest.approx(2.5)
