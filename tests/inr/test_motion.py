@@ -21,6 +21,7 @@ from inrjax.inr.loop import run_fit
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import Hyper, TrainConfig, make_fit
 from inrjax.io.checkpoints import CheckpointStore
+from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.grid import Grid, sample_field
 
 TINY = ModelConfig(num_freqs=3, depth=2, width=32)
@@ -38,34 +39,50 @@ def _data(sweep):
     return make_fit_data(sweep, breath_mm=s), s
 
 
-def _radius_error(fit, state, sweep, breath, truth_mm):
+def _tube_errors(fit, state, sweep, breath, phantom):
+    """``(radius error, wall error)`` in mm of the fitted exhale tube inside the imaged region:
+    the equivalent radius of its cross-sections against the truth, and the area where fit and
+    truth disagree per mm of true wall (the mean wall displacement; a tube smeared by breathing
+    keeps its area but moves)."""
     W_T_I = pipeline.corrected_poses(sweep.W_T_I, breath, state.params)
-    lo, hi = bounding_box_mm(W_T_I, calibration.fan_mask(sweep.geometry))
+    fan = calibration.fan_mask(sweep.geometry)
+    lo, hi = bounding_box_mm(W_T_I, fan)
     grid = Grid.covering(lo, hi, 1.0)
     _, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid, 65536)
-    r = pipeline.equivalent_radius_mm(1.0 - probs[..., 0], grid)
-    return float(abs(r.mean() - truth_mm))
+    fg = 1.0 - probs[..., 0]
+    r = pipeline.equivalent_radius_mm(fg, grid)
+    centres = grid.voxel_centres(np.arange(grid.num_voxels)).reshape(grid.shape + (3,))
+    covered = coverage_mask(W_T_I, fan, grid)
+    wrong = ((fg > 0.5) != (phantom.label(centres) > 0)) & covered
+    k = grid.shape[1]
+    band = slice(int(0.15 * k), int(0.85 * k))  # the equivalent radius' trim: not the sweep's ends
+    per_slice_mm2 = wrong[:, band].sum((0, 2)) * grid.spacing_mm[0] * grid.spacing_mm[2]
+    return float(abs(r.mean() - phantom.radius_mm)), float(per_slice_mm2.mean() / (2 * np.pi * phantom.radius_mm))
 
 
 def test_motion_fit_recovers_w_and_beats_the_uncorrected_fit():
-    """Every frame of a breathing tube sweep: the correction learns w_true and the exhale tube's
-    radius comes out right, where the uncorrected fit of the same frames smears it."""
+    """Every frame of a breathing tube sweep: the correction learns w_true and the exhale tube
+    comes out with the right radius in the right place; the uncorrected fit of the same frames
+    puts it at its mean breathing offset."""
     sweep, phantom = _breathing_sweep(num_frames=60, px=20, frame_rate_hz=10.0)
     data, s = _data(sweep)
     assert s.max() == pytest.approx(5.0, abs=0.05)
     tc = TrainConfig(batch="pixels", batch_size=1024, steps=300, steps_per_chunk=300, lr=3e-3, lr_final_factor=0.1)
     model = ModelConfig(num_freqs=4, depth=2, width=64)
-    mc = motion_lib.MotionConfig()
+    # 300 steps instead of the fast preset's 1000: the correction's lr scaled up to travel as far
+    mc = motion_lib.MotionConfig(lr_scale=30.0)
     errs, w = {}, None
     for name, m in (("motion", mc), ("plain", None)):
         fit = make_fit(model, tc, sweep.num_frames, sweep.image_shape, motion=m)
         state, _ = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc, m), progress=False)
-        errs[name] = _radius_error(fit, state, sweep, s if m else None, phantom.radius_mm)
+        errs[name] = _tube_errors(fit, state, sweep, s if m else None, phantom)
         if m:
             w = np.asarray(state.params["motion"]["w"])
     # x and z: across the tube; y runs along it, where a tube looks the same shifted (not observable)
     np.testing.assert_allclose(w[[0, 2]], np.asarray(W_TRUE)[[0, 2]], atol=0.1)
-    assert errs["motion"] < 0.5 < 2.0 < errs["plain"], errs
+    (r_motion, c_motion), (r_plain, c_plain) = errs["motion"], errs["plain"]
+    assert r_motion < 0.3 and r_motion < r_plain, errs
+    assert c_motion < 0.3 and 2 * c_motion < c_plain, errs  # uncorrected: smeared by breathing (0.2 vs 0.6 mm)
 
 
 SMALL_TRAIN = {"pixels": TrainConfig(batch="pixels", batch_size=128, steps=40, steps_per_chunk=10),
