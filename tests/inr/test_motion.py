@@ -16,6 +16,7 @@ from inrjax.config import Config, DataConfig
 from inrjax.data import calibration
 from inrjax.data.synthetic import default_geometry, tube_sweep
 from inrjax.inr import motion as motion_lib
+from inrjax.inr import train as train_lib
 from inrjax.inr.data import bounding_box_mm, make_fit_data
 from inrjax.inr.loop import run_fit
 from inrjax.inr.siren import ModelConfig
@@ -108,6 +109,7 @@ def test_frozen_correction_is_the_plain_model(batch):
     _, data, plain, motion = _small(batch)
     tc = SMALL_TRAIN[batch]
     frozen = motion_lib.MotionConfig(lr_scale=0.0)
+    traces = train_lib.TRACE_COUNT["run_chunk"]
     a, _ = run_fit(plain, data, jax.random.PRNGKey(1), Hyper.from_config(tc), progress=False)
     b, _ = run_fit(motion, data, jax.random.PRNGKey(1), Hyper.from_config(tc, frozen), progress=False)
     assert not np.asarray(b.params["motion"]["w"]).any() and not np.asarray(b.params["motion"]["delta"]).any()
@@ -115,6 +117,8 @@ def test_frozen_correction_is_the_plain_model(batch):
     c, _ = run_fit(motion, data, jax.random.PRNGKey(1), Hyper.from_config(tc, motion_lib.MotionConfig()),
                    progress=False)
     assert np.abs(np.asarray(c.params["motion"]["w"])).max() > 1e-3
+    # the correction's lr and weights are traced: one compile serves both motion fits
+    assert train_lib.TRACE_COUNT["run_chunk"] - traces <= 2
 
 
 def test_motion_seeds_vmapped_equal_separate_fits():
