@@ -102,7 +102,9 @@ def _small(batch: str):
             make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, motion=motion_lib.MotionConfig(), **kw))
 
 
-@pytest.mark.parametrize("batch", ["pixels", "slice"])
+# slice batches share the correction's code path (to_unit) with pixel batches; their two extra
+# compiles (~10 s) run with the slow tests
+@pytest.mark.parametrize("batch", ["pixels", pytest.param("slice", marks=pytest.mark.slow)])
 def test_frozen_correction_is_the_plain_model(batch):
     """Zero-initialised: with the correction's lr at 0 the field trains exactly as without it;
     with its lr on, the correction moves (both batch kinds)."""
