@@ -166,7 +166,7 @@ def _w(v) -> str:
 def motion_vs_gating_table(runs: list[Run]) -> str:
     """Per volunteer, the INR of each breathing compensation: accuracy, roughness, diameter, and
     for the motion model its learned ``w`` against the simulator's."""
-    header = ["volunteer", "frames", "train frames"] + [c[1] for c in MOTION_COLUMNS] + [
+    header = ["volunteer", "compensation", "train frames"] + [c[1] for c in MOTION_COLUMNS] + [
         "learned w (mm/mm)", "true w (mm/mm)"]
     rows = []
     for vol, modes in by_volunteer(runs).items():
@@ -204,9 +204,9 @@ def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
         wins["both"] += win_a and win_d
         f = lambda v, spec: "-" if v is None else spec.format(v)  # noqa: E731
         out.append((f"{vol.upper()}: motion ASSD lower than gating's", win_a,
-                    f"{f(a[0], '{:.2f}')} vs {f(a[1], '{:.2f}')} mm"))
+                    f"{f(a[0], '{:.3f}')} vs {f(a[1], '{:.3f}')} mm"))
         out.append((f"{vol.upper()}: motion |diameter error| lower than gating's", win_d,
-                    f"{f(d[0], '{:+.2f}')} vs {f(d[1], '{:+.2f}')} mm"))
+                    f"{f(d[0], '{:+.3f}')} vs {f(d[1], '{:+.3f}')} mm"))
         out.append((f"{vol.upper()}: motion roughness similar (within 10 %) or lower", None not in ro
                     and ro[0] <= 1.1 * ro[1], f"{f(ro[0], '{:.3f}')} vs {f(ro[1], '{:.3f}')} mm"))
     out.append((f"motion beats gating on ASSD and diameter error on at least 4 of the {n} volunteers",
