@@ -160,7 +160,8 @@ class Config:
     seeds: fits of different seeds (``seed``, ``seed + 1``, ...) vmapped in one job; the INR's
       metrics are their mean, with the spread and each seed's numbers beside it.
     cache_dir: simulated sweeps are kept here and reused by runs of the same volunteer and
-      robot settings (``null``: always simulate).
+      robot settings, and ``python -m inrjax`` keeps JAX's compilation cache in its ``jax/``
+      (``null``: always simulate and compile; ``JAX_COMPILATION_CACHE_DIR`` overrides).
     """
 
     experiment: str = "default"

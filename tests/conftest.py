@@ -3,12 +3,30 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+
+def pytest_configure(config):
+    """One JAX compilation cache for the whole session: the xdist workers and the subprocess
+    runs inherit it, so a program compiled once (the simulator's frame step, ~14 s here) is
+    loaded from disk by every later test, worker and multirun job. Fresh per session, so a
+    test run never depends on an earlier one."""
+    if "PYTEST_XDIST_WORKER" not in os.environ and "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+        config._inrjax_jax_cache = tempfile.mkdtemp(prefix="inrjax-test-jaxcache-")
+        os.environ["JAX_COMPILATION_CACHE_DIR"] = config._inrjax_jax_cache
+
+
+def pytest_unconfigure(config):
+    path = getattr(config, "_inrjax_jax_cache", None)
+    if path:
+        shutil.rmtree(path, ignore_errors=True)
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
