@@ -337,6 +337,31 @@ def write_mesh(stem: Path, mesh: Mesh) -> None:
             tm.export(tmp, file_type=ext)
 
 
+def label_head_check(history: list[dict], labels: np.ndarray, train_mask: np.ndarray,
+                     semantic_weight: np.ndarray, fan: np.ndarray, ratio: float = 0.5) -> dict[str, Any]:
+    """Flag a fit whose label head never left the class prior (a diverged fit: no vessel anywhere).
+
+    Binary case: the prior's cross-entropy is the entropy ``H(p)`` (nats) of the foreground
+    fraction ``p`` of the training slices' in-fan pixels. A head that learned nothing but where
+    in the fan the vessel may be stays near ``H(p)`` (seen: 0.096 against 0.116 nats with the
+    6 x 256 SIREN at the paper's lr 1e-3 on a simulated sweep, no voxel above p = 0.5; lr 1e-4
+    trains it to 0.004), a trained one ends far below (``fast`` preset: ~0.01). A final chunk
+    cross-entropy above ``ratio * H(p)`` is flagged.
+    """
+    use = train_mask & (np.asarray(semantic_weight) > 0)
+    if not history or "ce" not in history[-1] or not use.any():
+        return {}
+    p = float(np.mean(np.asarray(labels)[use][:, fan] > 0))
+    prior = 0.0 if p in (0.0, 1.0) else -(p * np.log(p) + (1 - p) * np.log(1 - p))
+    ce = float(history[-1]["ce"])
+    collapsed = prior > 0 and ce > ratio * prior
+    if collapsed:
+        log.warning("the label head did not learn: final cross-entropy %.3f is the class prior's %.3f "
+                    "(foreground %.1f %% of the pixels); the fit collapsed, try a lower train.lr (1e-4)",
+                    ce, prior, 100 * p)
+    return {"label_prior_ce": prior, "label_collapsed": bool(collapsed)}
+
+
 def fit_seeds(cfg: Config, fit, data, store) -> tuple[list[FitState], list[dict[str, Any]]]:
     """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...), vmapped in one job.
 
@@ -447,6 +472,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
+    metrics.update(label_head_check(history, labels, train_mask, semantic_weight, calibration.fan_mask(sweep.geometry)))
     metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth))

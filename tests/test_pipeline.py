@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import SimpleITK as sitk
 from hydra import compose, initialize_config_dir
 
@@ -33,3 +34,17 @@ def test_default_job_recovers_tube(tmp_path):
     pts = np.array([img.TransformIndexToPhysicalPoint((int(i), int(j), int(k))) for k, j, i in zyx[::50]])
     sd = TubePhantom().signed_distance(pts)
     assert np.mean(sd < 1.0) > 0.98
+
+
+def test_label_head_check_flags_a_fit_stuck_at_the_class_prior():
+    from inrjax.pipeline import label_head_check
+
+    labels = np.zeros((4, 10, 10), np.int32)
+    labels[:, 4:6, 4:9] = 1  # 10 % foreground
+    fan = np.ones((10, 10), bool)
+    train, sw = np.ones(4, bool), np.ones(4, np.float32)
+    prior = -(0.1 * np.log(0.1) + 0.9 * np.log(0.9))
+    stuck = label_head_check([{"ce": prior * 1.01}], labels, train, sw, fan)
+    assert stuck["label_collapsed"] and stuck["label_prior_ce"] == pytest.approx(prior)
+    assert not label_head_check([{"ce": 0.2 * prior}], labels, train, sw, fan)["label_collapsed"]
+    assert label_head_check([], labels, train, sw, fan) == {}

@@ -7,7 +7,13 @@
 # On the device tool (no pymeshlab there): bash bench/gpu_table1.sh fits with cubes meshes and
 #   returns fields.npz; re-mesh here with
 #   python -m experiments.rescore multirun/table1_paper -- mesh.method=paper baseline.mesh_method=cubes
-# Runtime, numbers: not measured yet (no GPU machine could be started on 2026-12-14).
+# Runtime, numbers: not measured yet (no GPU machine could be started on 2026-12-14, two sessions).
+# Warning (CPU, 2026-12-14, V1 breath-hold, 128 x 128 frames, first 10 of the 1000 epochs): at
+#   the paper's lr 1e-3 this network does not train on our sweeps: the label cross-entropy stays
+#   at the class prior (0.096 nats from epoch 2 on; first-layer omega0 = 1 does the same) and no
+#   voxel reaches p = 0.5, so there is no mesh (metrics.json: label_collapsed). At train.lr=1e-4
+#   it trains (cross-entropy 0.004 after 10 epochs, still falling; ASSD 0.76 mm at that point).
+#   Run both on the GPU: bash bench/gpu_table1.sh, then NAME=table1_paper_lr1e-4 EXTRA=train.lr=1e-4.
 defaults:
   - override /inr: paper
   - override /train: paper
