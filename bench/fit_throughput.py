@@ -83,7 +83,7 @@ def accuracy(model: ModelConfig, args) -> dict:
     data = make_fit_data(sweep, train_mask=train_mask)
     chunk = min(args.acc_steps, 500)
     train = TrainConfig(batch="pixels", batch_size=args.acc_batch, steps=args.acc_steps, steps_per_chunk=chunk,
-                        lr_final_factor=0.1)
+                        lr=args.acc_lr, lr_final_factor=0.1)
     fit = make_fit(model, train, sweep.num_frames, sweep.image_shape)
     t0 = time.perf_counter()
     state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(train), progress=False)
@@ -111,6 +111,9 @@ def main() -> None:
     ap.add_argument("--acc-batch", type=int, default=16384)
     ap.add_argument("--acc-frames", type=int, default=48)
     ap.add_argument("--acc-px", type=int, default=128)
+    # The 6 x 256 SIREN collapses to the class prior at lr 1e-3 on simulated sweeps (CPU,
+    # 2026-12-14); a precision comparison needs a fit that learns.
+    ap.add_argument("--acc-lr", type=float, default=1e-4, help="Adam lr of the accuracy fit")
     ap.add_argument("--json", help="write all results here")
     args = ap.parse_args()
     precisions = args.precisions.split(",")

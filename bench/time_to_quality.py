@@ -44,9 +44,10 @@ FAST = ModelConfig(num_freqs=6, depth=3, width=128)
 def preset(name: str, args, num_slots: int):
     """``(model, train, slice_fan_only)``."""
     px = dict(batch="pixels", batch_size=args.batch, steps=args.px_steps, steps_per_chunk=args.chunk,
-              lr_final_factor=0.1)
+              lr_final_factor=0.1, lr=args.lr)
     if name in ("paper", "paperfan"):
-        return PAPER, TrainConfig(batch="slice", epochs=args.paper_epochs, steps_per_chunk=num_slots), name == "paperfan"
+        return PAPER, TrainConfig(batch="slice", epochs=args.paper_epochs, steps_per_chunk=num_slots,
+                                  lr=args.lr), name == "paperfan"
     if name == "px16k":
         return PAPER, TrainConfig(**px), False
     if name == "px16k_bf16":
@@ -104,6 +105,9 @@ def main() -> None:
     ap.add_argument("--px-steps", type=int, default=3000)
     ap.add_argument("--chunk", type=int, default=100, help="pixel-batch steps between quality checks")
     ap.add_argument("--paper-epochs", type=int, default=1000)
+    # lr 1e-3 (the paper's) leaves the 6 x 256 SIREN at the class prior on simulated sweeps
+    # (CPU, 2026-12-14); 1e-4 trains it. FAST (3 x 128) trains at either.
+    ap.add_argument("--lr", type=float, default=1e-4, help="Adam lr of every preset")
     ap.add_argument("--target-mm", type=float, default=0.5)
     ap.add_argument("--max-s", type=float, default=60.0, help="give a preset up after this much fit time")
     ap.add_argument("--json")
