@@ -4,6 +4,13 @@
 #   source bench/device_env.sh .whl_gpu || exit 1
 # The GPU machine has JAX, Flax, optax, orbax, scipy and torch; the wheels bring hydra, mujoco/mjx,
 # trimesh, scikit-image, matplotlib, nibabel (pymeshlab is too large to carry: mesh by cubes there).
+# Build .whl_gpu (git-ignored via .git/info/exclude, ~54 MB; the device tool carries 64 MB at most):
+#   python3 -m pip download --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
+#     --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 \
+#     --platform manylinux2014_x86_64 -d .whl_gpu hydra-core omegaconf antlr4-python3-runtime==4.9.3 tqdm \
+#     mujoco mujoco-core mujoco-mjx glfw trimesh scikit-image matplotlib contourpy cycler fonttools \
+#     kiwisolver pyparsing python-dateutil imageio lazy_loader tifffile manifold3d nibabel
+# (mujoco-studio and pyopengl are not imported by the pipeline; pillow and networkx are there.)
 WHEELS=${1:-.whl_gpu}
 python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site "$WHEELS"/*.whl \
   || { echo "device_env: wheel install failed"; return 1; }
