@@ -136,14 +136,9 @@ def no_compensation_table(runs: list[Run], table1_runs: list[Run]) -> str:
 COMPENSATION = ("exhale", "none", "motion")
 COMPENSATION_NAMES = {"exhale": "exhale gating", "none": "all frames, no compensation",
                       "motion": "all frames, motion model"}
-MOTION_COLUMNS = (
-    ("assd_mm", "ASSD (mm)", "{:.2f}"),
-    ("hd95_mm", "HD95 (mm)", "{:.2f}"),
-    ("dice", "Dice", "{:.3f}"),
-    ("laplacian_mean_mm", "roughness mean (mm)", "{:.3f}"),
-    ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
-    ("volume_change", "volume change", "{:+.1%}"),
-)
+# Table I's columns (titles, formats), accuracy first
+MOTION_COLUMNS = tuple({c[0]: c for c in COLUMNS}[k] for k in (
+    "assd_mm", "hd95_mm", "dice", "laplacian_mean_mm", "diameter_error_mm", "volume_change"))
 
 
 def by_volunteer(runs: list[Run]) -> dict[str, dict[str, Run]]:

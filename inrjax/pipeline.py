@@ -472,12 +472,12 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
-    metrics.update(label_head_check(history, labels, train_mask, semantic_weight, calibration.fan_mask(sweep.geometry)))
+    fan = calibration.fan_mask(sweep.geometry)
+    metrics.update(label_head_check(history, labels, train_mask, semantic_weight, fan))
     metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth))
 
-    fan = calibration.fan_mask(sweep.geometry)
     # The canonical (exhale) field is supported where the corrected frames lie (seed 0's correction);
     # compounding of the same frames uses the same corrected poses.
     ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].params)
