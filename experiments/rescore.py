@@ -2,8 +2,8 @@
 
     python -m experiments.rescore RUN_OR_MULTIRUN_DIR [...] -- mesh.method=paper baseline.mesh_method=cubes
 
-Reads each run's ``fields.npz`` (label volumes and grid), ``truth_mesh.ply`` and
-``config.json``; applies the dotted overrides to the run's config; writes the new meshes,
+Reads each run's ``fields.npz`` (label volumes and grid), ``truth_mesh.ply`` (whose diameter is
+measured again) and ``config.json``; applies the dotted overrides to the run's config; writes the new meshes,
 ``metrics.json`` (the previous methods kept under ``methods_before_rescore``) and
 ``config.json``, all atomically. Used when the fit ran on a machine without the meshing
 libraries (the GPU machine has no pymeshlab): fit there with ``mesh=cubes``, re-mesh here.
@@ -22,6 +22,7 @@ import yaml
 from experiments.results import find_runs
 from inrjax.config import as_dict, to_typed
 from inrjax.io.results import write_json
+from inrjax.metrics.diameter import max_diameter
 from inrjax.pipeline import score_methods
 from inrjax.sampling.grid import Grid
 from inrjax.types import Mesh
@@ -67,8 +68,15 @@ def rescore(run_dir: Path, overrides: list[str]) -> dict:
                     shape=inr[0].shape)
     truth_path = run_dir / "truth_mesh.ply"
     truth = Mesh.from_trimesh(trimesh.load(truth_path)) if truth_path.exists() else None
-    new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth,
-                        metrics.get("truth_max_diameter_imaged_mm"))
+    truth_diameter = metrics.get("truth_max_diameter_imaged_mm")
+    if truth is not None:  # measured again: the diameter measure may have changed since the run
+        try:
+            truth_diameter = max_diameter(truth)["max_diameter_mm"]
+        except ValueError as e:
+            print(f"{run_dir}: truth diameter: {e}", file=sys.stderr)
+            truth_diameter = None
+        metrics["truth_max_diameter_imaged_mm"] = truth_diameter
+    new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth, truth_diameter)
     metrics.setdefault("methods_before_rescore", metrics.get("methods"))
     metrics.update(new)
     metrics["rescored_with"] = overrides

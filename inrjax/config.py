@@ -90,9 +90,14 @@ class BreathingConfig:
     :mod:`inrjax.inr.motion`; its state per frame from the probe's AP trajectory).
     half_window_s: ``exhale``: keep frames within this time of each minimum.
     stride: keep every ``stride``-th selected frame (paper: 3 for breath-hold sweeps).
-    motion_residual, motion_lr_scale, motion_l2, motion_smooth: ``motion`` only, see
-    :class:`inrjax.inr.motion.MotionConfig` (per-frame residual translations on/off, the
-    correction's lr relative to the field's, the residuals' magnitude and smoothness weights).
+    motion_residual, motion_lr_scale, motion_l2, motion_smooth, motion_warmup,
+    motion_register, motion_reference_mm, motion_init_w: ``motion`` only, see
+    :class:`inrjax.inr.motion.MotionConfig`
+    (per-frame residual translations on/off, the correction's lr relative to the field's, the
+    residuals' magnitude and smoothness weights, the fraction of the schedule fitted on the
+    reference frames alone, the fraction after it that registers the frames to the frozen
+    field, the breathing state in mm up to which a frame is a reference frame, the starting
+    ``w`` [3] in mm/mm, world frame).
     """
 
     mode: str = "none"
@@ -102,6 +107,10 @@ class BreathingConfig:
     motion_lr_scale: float = 10.0
     motion_l2: float = 1e-3
     motion_smooth: float = 1e-1
+    motion_warmup: float = 0.0
+    motion_register: float = 0.0
+    motion_reference_mm: float = 1.0
+    motion_init_w: Optional[List[float]] = None
 
 
 @dataclass

@@ -142,7 +142,9 @@ def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
     if b.mode != "motion":
         return None
     return motion_lib.MotionConfig(residual=b.motion_residual, lr_scale=b.motion_lr_scale, l2=b.motion_l2,
-                                   smooth=b.motion_smooth)
+                                   smooth=b.motion_smooth, warmup=b.motion_warmup, register=b.motion_register,
+                                   reference_mm=b.motion_reference_mm,
+                                   init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)))
 
 
 def breathing_state(cfg: Config, sweep: Sweep) -> np.ndarray | None:

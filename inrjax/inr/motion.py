@@ -17,11 +17,20 @@ residuals are kept small and smooth in time by
 
 which also interpolates the residual of a frame that does not train (held out). The
 canonical INR is sampled at ``s = 0``, so sampling, meshing and scoring are unchanged.
+
+Warm-up (``warmup > 0``): for that fraction of the schedule only the reference frames
+(``s_i <= reference_mm``, the exhale plateau) carry loss and the correction is frozen, so
+the canonical field first takes its shape from frames that need no correction. Fitted
+jointly from the start, the field blurs the aneurysm neck along the vessel to fit every
+breathing state at ``w = 0`` and the cranio-caudal part of ``w`` is then barely learned
+(issue 10: ~0 against a true -0.6 to -0.94 mm/mm); against a sharp reference the frames
+at other states pull ``w`` where the vessel's calibre changes.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax.numpy as jnp
 
@@ -36,17 +45,39 @@ class MotionConfig:
         ~1 mm/mm within the schedule; 0 freezes it at zero = the plain model).
       l2: weight of the residuals' mean squared magnitude, per mm^2.
       smooth: weight of their mean squared second difference over frames, per mm^2.
+      warmup: fraction of the schedule's steps fitted on the reference frames alone, with the
+        correction frozen (static; 0: joint from the first step).
+      register: fraction of the steps after the warm-up in which every frame trains the
+        correction alone, the field frozen (a registration of the frames to the reference
+        field); then both train jointly (static).
+      reference_mm: breathing state (mm) at or below which a frame is a reference frame.
+      init_w: ``[3]`` starting ``w`` (mm/mm, world frame), e.g. from a respiratory-motion
+        prior or an earlier estimate; ``None``: zero (the plain model). With ``lr_scale=0``
+        and no residuals it is a fixed, known correction.
     """
 
     residual: bool = True
     lr_scale: float = 10.0
     l2: float = 1e-3
     smooth: float = 1e-1
+    warmup: float = 0.0
+    register: float = 0.0
+    reference_mm: float = 1.0
+    init_w: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        if not 0.0 <= self.warmup < 1.0:
+            raise ValueError(f"motion warmup={self.warmup}: must be a fraction of the schedule in [0, 1)")
+        if not 0.0 <= self.register <= 1.0 - self.warmup:
+            raise ValueError(f"motion register={self.register}: warm-up and registration exceed the schedule")
+        if self.init_w is not None and (len(self.init_w) != 3 or not all(map(math.isfinite, self.init_w))):
+            raise ValueError(f"motion init_w={self.init_w}: must be 3 finite numbers (mm/mm)")
 
 
 def init_params(num_slots: int, cfg: MotionConfig) -> dict:
-    """Zero correction: ``{"w": [3], "delta": [N, 3]}`` (``delta`` only with ``cfg.residual``)."""
-    p = {"w": jnp.zeros(3, jnp.float32)}
+    """Starting correction ``{"w": [3], "delta": [N, 3]}``: ``w = cfg.init_w`` (default zero), zero
+    residuals (``delta`` only with ``cfg.residual``)."""
+    p = {"w": jnp.zeros(3, jnp.float32) if cfg.init_w is None else jnp.asarray(cfg.init_w, jnp.float32)}
     if cfg.residual:
         p["delta"] = jnp.zeros((num_slots, 3), jnp.float32)
     return p

@@ -179,6 +179,9 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
     else:
         raise ValueError(f"train.batch must be 'slice' or 'pixels', got {train_cfg.batch!r}")
 
+    warmup_steps = int(round(motion.warmup * total_steps)) if motion is not None else 0
+    register_steps = int(round(motion.register * total_steps)) if motion is not None else 0
+
     def init(key: jax.Array, data: FitData, hyper: Hyper) -> FitState:
         k_params, k_train = jax.random.split(key)
         params = init_field(k_params)
@@ -247,6 +250,12 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
     def update(state: FitState, data: FitData, hyper: Hyper, batch):
         """One Adam step on ``batch = (world mm, frame, intensity, label, pixel_weight, semantic_weight)``."""
         world, sid, it, lt, pw, sw = batch
+        joint, field_on = True, True
+        if motion is not None and warmup_steps:
+            joint = state.step >= warmup_steps
+            pw = pw * jnp.where(joint, 1.0, (data.breath_mm[sid] <= motion.reference_mm).astype(jnp.float32))
+        if motion is not None and register_steps:
+            field_on = (state.step < warmup_steps) | (state.step >= warmup_steps + register_steps)
 
         def loss_fn(params):
             ip, logits = apply(params, to_unit(params, data, world, sid))
@@ -259,7 +268,10 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         opt = make_optimizer(hyper, train_cfg, total_steps)
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
         if motion is not None:  # the correction's own learning rate (0: frozen at zero)
-            updates = {**updates, "motion": jax.tree.map(lambda u: u * hyper.motion_lr_scale, updates["motion"])}
+            scale = hyper.motion_lr_scale * jnp.asarray(joint, jnp.float32)  # frozen in the warm-up
+            on = jnp.asarray(field_on, jnp.float32)  # the field is frozen while frames register to it
+            updates = {"field": jax.tree.map(lambda u: u * on, updates["field"]),
+                       "motion": jax.tree.map(lambda u: u * scale, updates["motion"])}
         params = optax.apply_updates(state.params, updates)
         return state.replace(params=params, opt_state=opt_state), {"loss": loss, **parts}
 

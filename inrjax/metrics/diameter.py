@@ -111,6 +111,44 @@ def _resample(points: np.ndarray, step: float) -> np.ndarray:
     return np.stack([np.interp(t, s, points[:, i]) for i in range(3)], -1)
 
 
+def _longest_advancing(x: np.ndarray, min_step: float) -> np.ndarray:
+    """Indices of the longest subsequence of ``x [n]`` that rises by more than ``min_step`` each
+    step (an O(n^2) dynamic programme: n is a few hundred centreline points)."""
+    n = len(x)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    length, prev = np.ones(n, np.int64), -np.ones(n, np.int64)
+    for i in range(1, n):
+        ok = np.flatnonzero(x[:i] < x[i] - min_step)
+        if len(ok):
+            j = ok[np.argmax(length[ok])]
+            length[i], prev[i] = length[j] + 1, j
+    out = [int(np.argmax(length))]
+    while prev[out[-1]] >= 0:
+        out.append(int(prev[out[-1]]))
+    return np.array(out[::-1], np.int64)
+
+
+def _end_frozen(points: np.ndarray, tangents: np.ndarray, end_mm: float) -> np.ndarray:
+    """Unit tangents ``[C, 3]`` with those within ``end_mm`` of either end of the polyline
+    replaced by the tangent of the nearest point further in.
+
+    The reconstructions end where the sweep's first and last frames cut the vessel; near
+    such a cut, sections tilted by a noisy end tangent cut the cut face itself and their
+    centroids wander (most where the vessel widens at the cut, an aneurysm neck), so the
+    centreline would erode from its ends on every pass.
+    """
+    t = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    inner = np.flatnonzero((s >= end_mm) & (s <= s[-1] - end_mm))
+    if len(inner) == 0:
+        return t
+    t = t.copy()
+    t[: inner[0]] = t[inner[0]]
+    t[inner[-1] + 1:] = t[inner[-1]]
+    return t
+
+
 def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: float = 4.0) -> dict:
     """Centreline of a tubular mesh.
 
@@ -139,11 +177,11 @@ def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: floa
     # Orthogonal sections keep the cut points within twice the largest radius seen, so a
     # curved vessel passing near itself does not join the section.
     r_max = max(x["diameter_mm"] for x in secs)
+    diam = [x["diameter_mm"] for x in secs]
     for _ in range(iters + 1):
         pts = _resample(pts, step_mm)
         pts = ndimage.gaussian_filter1d(pts, smooth_mm / step_mm, axis=0, mode="nearest")
-        tang = np.gradient(pts, axis=0)
-        tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+        tang = _end_frozen(pts, np.gradient(pts, axis=0), 0.5 * float(np.median(diam)))
         secs = [section(slicer, p, t, r_max) for p, t in zip(pts, tang)]
         # A true orthogonal section's centroid lies near the centreline point; one that jumped
         # further than a radius came from a plane tilted along the vessel (near a cut end).
@@ -153,17 +191,16 @@ def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: floa
             raise ValueError("mesh: the centreline left the tube; is the mesh tubular?")
         new = pts.copy()
         new[keep] = [x["centroid"] for x, k in zip(secs, keep) if k]
-        # The centreline advances along the vessel's principal axis: drop points that turn
-        # back (a hook forms where sections start to cut an end cap).
-        proj, last = (new - c0) @ axis, -np.inf
-        for i in np.flatnonzero(keep):
-            if proj[i] <= last + 0.25 * step_mm:
-                keep[i] = False
-            else:
-                last = proj[i]
+        # The centreline advances along the vessel's principal axis: keep the longest run of
+        # points that does (a hook forms where sections start to cut an end cap, and one
+        # section tilted through an eccentric bulge can jump ahead of its neighbours).
+        idx = np.flatnonzero(keep)
+        keep[:] = False
+        keep[idx[_longest_advancing(((new - c0) @ axis)[idx], 0.25 * step_mm)]] = True
         pts = new[keep]
         tang, secs = tang[keep], [x for x, k in zip(secs, keep) if k]
-        r_max = max(x["diameter_mm"] for x in secs)
+        diam = [x["diameter_mm"] for x in secs]
+        r_max = max(diam)
     s_mm = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
     return {"points": pts, "tangents": tang, "s_mm": s_mm, "sections": secs}
 

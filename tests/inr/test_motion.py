@@ -167,3 +167,34 @@ def test_regulariser_and_shift_by_hand():
     # mean |delta|^2 = 1/4; second differences of x = (0, 1, 0, 0): (-2, 1) -> mean square 2.5
     assert float(motion_lib.regulariser(p, 1.0, 0.0)) == pytest.approx(0.25)
     assert float(motion_lib.regulariser(p, 0.0, 1.0)) == pytest.approx(2.5)
+
+
+def test_warmup_fits_reference_frames_alone_with_the_correction_frozen():
+    """``warmup=0.5``: for the first half of the steps the correction stays exactly zero and the
+    frames above ``reference_mm`` carry no loss (scrambling them changes nothing); after it the
+    correction moves."""
+    sweep, data, _, _ = _small("pixels")
+    tc = SMALL_TRAIN["pixels"]  # 40 steps in chunks of 10: the warm-up is the first 2 chunks
+    mc = motion_lib.MotionConfig(warmup=0.5, reference_mm=1.0)
+    fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, motion=mc)
+    hyper = Hyper.from_config(tc, mc)
+    moving = np.asarray(data.breath_mm) > mc.reference_mm
+    assert 0 < moving.sum() < len(moving)
+    scrambled = data.replace(frames=jnp.where(moving[:, None, None], 1.0 - data.frames, data.frames),
+                             labels=jnp.where(moving[:, None, None], 1 - data.labels, data.labels))
+    chunk = jax.jit(fit.run_chunk)
+    states = []
+    for d in (data, scrambled):
+        st = fit.init(jax.random.PRNGKey(3), d, hyper)
+        for _ in range(2):
+            st, _ = chunk(st, d, hyper)
+        states.append(st)
+    assert not np.asarray(states[0].params["motion"]["w"]).any()
+    assert not np.asarray(states[0].params["motion"]["delta"]).any()
+    jax.tree.map(lambda x, y: np.testing.assert_array_equal(x, y), states[0].params, states[1].params)
+    st = states[0]
+    for _ in range(2):
+        st, _ = chunk(st, data, hyper)
+    assert np.abs(np.asarray(st.params["motion"]["w"])).max() > 1e-3
+    with pytest.raises(ValueError, match="warmup"):
+        motion_lib.MotionConfig(warmup=1.0)

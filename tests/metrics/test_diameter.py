@@ -50,3 +50,21 @@ def test_diameter_of_marching_cubes_reconstruction():
     vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
     mesh, _ = marching_cubes(vol)
     assert diameter_error(mesh, 18.0)["abs_diameter_error_mm"] < 0.5
+
+
+def test_eccentric_aneurysm_at_a_cut_end():
+    # The sweep stopped inside an aneurysm: the reconstruction is cut flat through an
+    # eccentric bulge (a sphere of radius 16 mm, centre 5 mm off the vessel axis, 14 mm from
+    # the cut). The orthogonal section through the sphere's centre is its great circle, which
+    # contains the vessel's (radius 9 mm): 32 mm. Near such a cut, tilted end sections once ate
+    # the centreline back past the bulge (issue 10: -20.7 mm on V1).
+    sp = 0.5
+    x = np.arange(-24, 24 + sp, sp)
+    y = np.arange(0, 80 + sp, sp)
+    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
+    sd = np.minimum(np.hypot(X, Z) - 9.0, np.sqrt((X - 5.0) ** 2 + (Y - 14.0) ** 2 + Z**2) - 16.0)
+    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
+    mesh, _ = marching_cubes(vol)
+    r = max_diameter(mesh)
+    assert abs(r["max_diameter_mm"] - 32.0) < 1.0
+    np.testing.assert_allclose(r["location_mm"][1], 14.0, atol=3.0)
