@@ -36,7 +36,9 @@ class Run:
 
     @property
     def filter(self) -> str:
-        return str(self.config["breathing"]["mode"])
+        """The breathing mode; ``motion_oracle`` for the motion model with the true ``w``."""
+        b = self.config["breathing"]
+        return "motion_oracle" if b["mode"] == "motion" and b.get("motion_w_from_truth") else str(b["mode"])
 
     def method(self, name: str) -> dict[str, Any]:
         return self.metrics.get("methods", {}).get(name, {})

@@ -133,9 +133,10 @@ def no_compensation_table(runs: list[Run], table1_runs: list[Run]) -> str:
 
 
 # breathing modes of motion_vs_gating, in table order, and their names
-COMPENSATION = ("exhale", "none", "motion")
+COMPENSATION = ("exhale", "none", "motion", "motion_oracle")
 COMPENSATION_NAMES = {"exhale": "exhale gating", "none": "all frames, no compensation",
-                      "motion": "all frames, motion model"}
+                      "motion": "all frames, motion model",
+                      "motion_oracle": "all frames, motion model with the true w (oracle)"}
 # Table I's columns (titles, formats), accuracy first
 MOTION_COLUMNS = tuple({c[0]: c for c in COLUMNS}[k] for k in (
     "assd_mm", "hd95_mm", "dice", "laplacian_mean_mm", "diameter_error_mm", "volume_change"))
@@ -207,6 +208,16 @@ def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
     out.append((f"motion beats gating on ASSD and diameter error on at least 4 of the {n} volunteers",
                 wins["both"] >= 4, f"ASSD {wins['assd_mm']}/{n}, diameter {wins['diameter_error_mm']}/{n}, "
                                   f"both {wins['both']}/{n}"))
+    oracle = [(m["motion_oracle"].method("inr"), m["exhale"].method("inr")) for m in vols.values()
+              if "motion_oracle" in m and "exhale" in m]
+    if oracle:  # not the acceptance (it knows the truth): what a learned w could reach
+        k = len(oracle)
+        wa = sum(None not in (_num(o, "assd_mm"), _num(g, "assd_mm")) and _num(o, "assd_mm") < _num(g, "assd_mm")
+                 for o, g in oracle)
+        wd = sum(None not in (_num(o, "diameter_error_mm"), _num(g, "diameter_error_mm"))
+                 and abs(_num(o, "diameter_error_mm")) < abs(_num(g, "diameter_error_mm")) for o, g in oracle)
+        out.append((f"(oracle, true w) motion beats gating on ASSD and diameter error on at least 4 of the {k}",
+                    wa >= 4 and wd >= 4, f"ASSD {wa}/{k}, diameter {wd}/{k}"))
     return out
 
 

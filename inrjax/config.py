@@ -98,6 +98,8 @@ class BreathingConfig:
     reference frames alone, the fraction after it that registers the frames to the frozen
     field, the breathing state in mm up to which a frame is a reference frame, the starting
     ``w`` [3] in mm/mm, world frame).
+    motion_w_from_truth: ``motion`` on simulated sweeps: fix ``w`` at the simulator's true
+    motion (no residuals, not learned), the oracle that bounds what a learned ``w`` can reach.
     """
 
     mode: str = "none"
@@ -111,6 +113,7 @@ class BreathingConfig:
     motion_register: float = 0.0
     motion_reference_mm: float = 1.0
     motion_init_w: Optional[List[float]] = None
+    motion_w_from_truth: bool = False
 
 
 @dataclass

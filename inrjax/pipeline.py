@@ -147,6 +147,16 @@ def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
                                    init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)))
 
 
+def oracle_motion(cfg: Config, truth: Truth) -> Config:
+    """``cfg`` with the breathing correction's ``w`` fixed at the simulator's truth (an upper
+    bound for the learned correction: ``motion_w_from_truth``); residuals off, lr 0."""
+    if truth.motion_w is None:
+        raise ValueError("breathing.motion_w_from_truth: this sweep has no true motion (simulated sweeps only)")
+    b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in truth.motion_w], motion_lr_scale=0.0,
+                            motion_residual=False, motion_warmup=0.0, motion_register=0.0)
+    return dataclasses.replace(cfg, breathing=b)
+
+
 def breathing_state(cfg: Config, sweep: Sweep) -> np.ndarray | None:
     """``[N]`` breathing state (mm) of every frame for ``breathing=motion``, else ``None``.
 
@@ -444,6 +454,9 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     write_json(out / "env.json", environment())
 
     sweep, truth = load_data(cfg)
+    if cfg.breathing.mode == "motion" and cfg.breathing.motion_w_from_truth:
+        cfg = oracle_motion(cfg, truth)
+        write_json(out / "config.json", as_dict(cfg))
     if cfg.data.kind == "sim" and cfg.data.save_sweep:
         from inrjax.data.sweeps import save_sweep
 

@@ -153,10 +153,11 @@ def _fake_run(root: Path, vol: str, mode: str, assd: float, diam_err: float, rou
     d.mkdir(parents=True)
     inr = {"assd_mm": assd, "hd95_mm": 2 * assd, "dice": 0.9, "laplacian_mean_mm": rough,
            "diameter_error_mm": diam_err, "volume_change": -0.05}
-    extra = {"motion_w": [0.0, -0.1, 0.55], "motion_w_true": [0.0, -0.8, 0.6]} if mode == "motion" else {}
+    extra = {"motion_w": [0.0, -0.1, 0.55], "motion_w_true": [0.0, -0.8, 0.6]} if mode.startswith("motion") else {}
     (d / "metrics.json").write_text(json.dumps({"train_frames": 400, "methods": {"inr": inr}, **extra}))
+    breathing = {"mode": "motion", "motion_w_from_truth": True} if mode == "motion_oracle" else {"mode": mode}
     (d / "config.json").write_text(json.dumps({"volunteer": {"name": vol, "breathing": {"mode": "free"}},
-                                               "data": {"kind": "sim"}, "breathing": {"mode": mode}}))
+                                               "data": {"kind": "sim"}, "breathing": breathing}))
 
 
 def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):
@@ -168,13 +169,16 @@ def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):
         _fake_run(tmp_path, vol, "motion", *mo, rough=0.2)
         _fake_run(tmp_path, vol, "exhale", *ga, rough=0.2)
         _fake_run(tmp_path, vol, "none", 1.0, 2.0, rough=0.2)
+        _fake_run(tmp_path, vol, "motion_oracle", 0.3, 0.0, rough=0.2)  # the true w: wins everywhere
     runs = find_runs(tmp_path)
     body = tables.motion_vs_gating_table(runs)
-    assert body.count("\n") == 1 + 3 * 4 and body.index("| V1 |") < body.index("| R1 |")
+    assert body.count("\n") == 1 + 4 * 4 and body.index("| V1 |") < body.index("| R1 |")
+    assert body.count("motion model with the true w (oracle)") == 4
     assert "(+0.00, -0.10, +0.55)" in body and "(+0.00, -0.80, +0.60)" in body
     found = {s: ok for s, ok, _ in tables.motion_findings(runs)}
     assert found["R2: motion |diameter error| lower than gating's"] is False
     assert found["V1: motion ASSD lower than gating's"] is True
     assert found["motion beats gating on ASSD and diameter error on at least 4 of the 4 volunteers"] is False
+    assert found["(oracle, true w) motion beats gating on ASSD and diameter error on at least 4 of the 4"] is True
     motion.main([str(tmp_path), "--out", str(tmp_path / "m.png")])
     assert (tmp_path / "m.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,5 +1,5 @@
 """motion_vs_gating bars: per volunteer, the INR with exhale gating, all frames uncompensated,
-and all frames with the motion model (issue 10).
+and all frames with the motion model, learned and (where run) with the true w (issue 10).
 
     python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out experiments/figures/motion_vs_gating.png
 """
@@ -12,7 +12,7 @@ from experiments.figures.bars import value
 from experiments.figures.common import plt, runs_and_out, save
 from experiments.tables import COMPENSATION, COMPENSATION_NAMES, by_volunteer
 
-COLOURS = {"exhale": "tab:blue", "none": "tab:gray", "motion": "tab:red"}
+COLOURS = {"exhale": "tab:blue", "none": "tab:gray", "motion": "tab:red", "motion_oracle": "tab:orange"}
 PANELS = (("assd_mm", "ASSD (mm)"), ("hd95_mm", "HD95 (mm)"), ("dice", "Dice"),
           ("laplacian_mean_mm", "roughness mean (mm)"), ("abs_diameter_error_mm", "|diameter error| (mm)"),
           ("abs_volume_change", "|volume change|"))
@@ -29,17 +29,19 @@ def main(argv=None) -> None:
     runs, out = runs_and_out(argv, __doc__, "experiments/figures/motion_vs_gating.png")
     vols = by_volunteer(runs)
     x = np.arange(len(vols))
-    width = 0.8 / len(COMPENSATION)
+    modes_present = [m for m in COMPENSATION if any(m in v for v in vols.values())]
+    width = 0.8 / len(modes_present)
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
     for ax, (key, title) in zip(axes.ravel(), PANELS):
-        for k, mode in enumerate(COMPENSATION):
+        for k, mode in enumerate(modes_present):
             vals = [cell(modes[mode].method("inr"), key) if mode in modes else np.nan for modes in vols.values()]
-            ax.bar(x + (k - (len(COMPENSATION) - 1) / 2) * width, vals, width, color=COLOURS[mode],
+            ax.bar(x + (k - (len(modes_present) - 1) / 2) * width, vals, width, color=COLOURS[mode],
                    label=COMPENSATION_NAMES[mode])
         ax.set_title(title, fontsize=9)
         ax.set_xticks(x, [v.upper() for v in vols], fontsize=8)
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Free breathing, INR: exhale gating vs every frame (uncompensated / motion model)", fontsize=10)
+    fig.suptitle("Free breathing, INR: exhale gating vs every frame (uncompensated / motion model / "
+                 "motion model with the true w)", fontsize=10)
     print(save(fig, out))
 
 

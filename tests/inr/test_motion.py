@@ -198,3 +198,15 @@ def test_warmup_fits_reference_frames_alone_with_the_correction_frozen():
     assert np.abs(np.asarray(st.params["motion"]["w"])).max() > 1e-3
     with pytest.raises(ValueError, match="warmup"):
         motion_lib.MotionConfig(warmup=1.0)
+
+
+def test_oracle_fixes_the_true_w_and_needs_a_simulated_truth():
+    cfg = Config(data=DataConfig())
+    cfg.breathing.mode, cfg.breathing.motion_w_from_truth = "motion", True
+    got = pipeline.motion_config(pipeline.oracle_motion(cfg, pipeline.Truth(motion_w=(0.0, -0.8, 0.6))))
+    assert got.init_w == pytest.approx((0.0, -0.8, 0.6)) and got.lr_scale == 0.0 and not got.residual
+    np.testing.assert_allclose(motion_lib.init_params(4, got)["w"], [0.0, -0.8, 0.6], rtol=1e-6)
+    with pytest.raises(ValueError, match="no true motion"):
+        pipeline.oracle_motion(cfg, pipeline.Truth())
+    with pytest.raises(ValueError, match="init_w"):
+        motion_lib.MotionConfig(init_w=(0.0, float("nan"), 1.0))
