@@ -163,9 +163,10 @@ def motion_vs_gating_table(runs: list[Run]) -> str:
     """Per volunteer, the INR of each breathing compensation: accuracy, roughness, diameter, and
     for the motion model its learned ``w`` against the simulator's."""
     header = ["volunteer", "compensation", "train frames"] + [c[1] for c in MOTION_COLUMNS] + [
-        "learned w (mm/mm)", "true w (mm/mm)"]
+        "diameter error vs the sweep's truth (mm)", "learned w (mm/mm)", "true w (mm/mm)"]
     rows = []
     for vol, modes in by_volunteer(runs).items():
+        sweep_truth = sweep_truth_diameter(modes)
         for mode in COMPENSATION:
             r = modes.get(mode)
             if r is None:
@@ -174,31 +175,61 @@ def motion_vs_gating_table(runs: list[Run]) -> str:
             cells = [fmt(inr, k, spec) for k, _, spec in MOTION_COLUMNS]
             if "mesh_error" in inr:
                 cells[0] = f"mesh failed: {inr['mesh_error'][:40]}"
+            d = _num(inr, "max_diameter_mm")
+            cells.append("-" if d is None or sweep_truth is None else f"{d - sweep_truth:+.2f}")
             rows.append([vol.upper(), COMPENSATION_NAMES.get(mode, mode), str(r.metrics.get("train_frames", "-"))]
                         + cells + [_w(r.metrics.get("motion_w")), _w(r.metrics.get("motion_w_true"))])
     return markdown(header, rows)
 
 
+def sweep_truth_diameter(modes: dict[str, Run]) -> float | None:
+    """The true maximum diameter inside the whole sweep's imaged region: the largest of the
+    runs' imaged truths (each method is otherwise scored inside its own imaged region, and
+    gating's ends at the last exhale, short of an aneurysm the sweep ends in)."""
+    vals = [v for v in (r.metrics.get("truth_max_diameter_imaged_mm") for r in modes.values())
+            if isinstance(v, (int, float))]
+    return max(vals) if vals else None
+
+
+def _against_gating(mo: dict[str, Any], ga: dict[str, Any], sweep_truth: float | None) -> dict[str, tuple]:
+    """``(motion, gating)`` pairs of ASSD, diameter error (each in its own imaged region), the
+    diameter error against the whole sweep's truth, and roughness mean."""
+    def sweep_err(m):
+        d = _num(m, "max_diameter_mm")
+        return None if d is None or sweep_truth is None else d - sweep_truth
+
+    return {"assd": (_num(mo, "assd_mm"), _num(ga, "assd_mm")),
+            "diameter": (_num(mo, "diameter_error_mm"), _num(ga, "diameter_error_mm")),
+            "sweep_diameter": (sweep_err(mo), sweep_err(ga)),
+            "roughness": (_num(mo, "laplacian_mean_mm"), _num(ga, "laplacian_mean_mm"))}
+
+
+def _lower(pair: tuple, absolute: bool = False) -> bool:
+    if None in pair:
+        return False
+    a, b = (abs(x) for x in pair) if absolute else pair
+    return a < b
+
+
 def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
     """Issue 10's acceptance, per volunteer and overall: the motion model's ASSD and |diameter
-    error| below gating's, at similar or lower roughness (within 10 % of gating's or below)."""
-    out, wins = [], {"assd_mm": 0, "diameter_error_mm": 0, "both": 0}
+    error| below gating's, at similar or lower roughness (within 10 % of gating's or below).
+    Also the diameter against the whole sweep's truth, and the oracle (true ``w``) where run."""
+    out, wins = [], {"assd": 0, "diameter": 0, "both": 0, "sweep_diameter": 0}
     vols = by_volunteer(runs)
     n = 0
+    f = lambda v, spec: "-" if v is None else spec.format(v)  # noqa: E731
     for vol, modes in vols.items():
         if "motion" not in modes or "exhale" not in modes:
             continue
         n += 1
-        mo, ga = modes["motion"].method("inr"), modes["exhale"].method("inr")
-        a = (_num(mo, "assd_mm"), _num(ga, "assd_mm"))
-        d = (_num(mo, "diameter_error_mm"), _num(ga, "diameter_error_mm"))
-        ro = (_num(mo, "laplacian_mean_mm"), _num(ga, "laplacian_mean_mm"))
-        win_a = None not in a and a[0] < a[1]
-        win_d = None not in d and abs(d[0]) < abs(d[1])
-        wins["assd_mm"] += win_a
-        wins["diameter_error_mm"] += win_d
+        c = _against_gating(modes["motion"].method("inr"), modes["exhale"].method("inr"), sweep_truth_diameter(modes))
+        win_a, win_d = _lower(c["assd"]), _lower(c["diameter"], True)
+        wins["assd"] += win_a
+        wins["diameter"] += win_d
         wins["both"] += win_a and win_d
-        f = lambda v, spec: "-" if v is None else spec.format(v)  # noqa: E731
+        wins["sweep_diameter"] += _lower(c["sweep_diameter"], True)
+        a, d, ro = c["assd"], c["diameter"], c["roughness"]
         out.append((f"{vol.upper()}: motion ASSD lower than gating's", win_a,
                     f"{f(a[0], '{:.3f}')} vs {f(a[1], '{:.3f}')} mm"))
         out.append((f"{vol.upper()}: motion |diameter error| lower than gating's", win_d,
@@ -206,18 +237,18 @@ def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
         out.append((f"{vol.upper()}: motion roughness similar (within 10 %) or lower", None not in ro
                     and ro[0] <= 1.1 * ro[1], f"{f(ro[0], '{:.3f}')} vs {f(ro[1], '{:.3f}')} mm"))
     out.append((f"motion beats gating on ASSD and diameter error on at least 4 of the {n} volunteers",
-                wins["both"] >= 4, f"ASSD {wins['assd_mm']}/{n}, diameter {wins['diameter_error_mm']}/{n}, "
+                wins["both"] >= 4, f"ASSD {wins['assd']}/{n}, diameter {wins['diameter']}/{n}, "
                                   f"both {wins['both']}/{n}"))
-    oracle = [(m["motion_oracle"].method("inr"), m["exhale"].method("inr")) for m in vols.values()
-              if "motion_oracle" in m and "exhale" in m]
+    out.append((f"motion |diameter error| against the whole sweep's truth lower than gating's on at least 4 of {n}",
+                wins["sweep_diameter"] >= 4, f"{wins['sweep_diameter']}/{n}"))
+    oracle = [_against_gating(m["motion_oracle"].method("inr"), m["exhale"].method("inr"), sweep_truth_diameter(m))
+              for m in vols.values() if "motion_oracle" in m and "exhale" in m]
     if oracle:  # not the acceptance (it knows the truth): what a learned w could reach
         k = len(oracle)
-        wa = sum(None not in (_num(o, "assd_mm"), _num(g, "assd_mm")) and _num(o, "assd_mm") < _num(g, "assd_mm")
-                 for o, g in oracle)
-        wd = sum(None not in (_num(o, "diameter_error_mm"), _num(g, "diameter_error_mm"))
-                 and abs(_num(o, "diameter_error_mm")) < abs(_num(g, "diameter_error_mm")) for o, g in oracle)
+        wa, wd = sum(_lower(c["assd"]) for c in oracle), sum(_lower(c["diameter"], True) for c in oracle)
+        ws = sum(_lower(c["sweep_diameter"], True) for c in oracle)
         out.append((f"(oracle, true w) motion beats gating on ASSD and diameter error on at least 4 of the {k}",
-                    wa >= 4 and wd >= 4, f"ASSD {wa}/{k}, diameter {wd}/{k}"))
+                    wa >= 4 and wd >= 4, f"ASSD {wa}/{k}, diameter {wd}/{k}, diameter against the sweep's truth {ws}/{k}"))
     return out
 
 

@@ -14,12 +14,15 @@
 # Runtime (2 CPU cores shared with other jobs, 2026-12-14, commit 23f5850): 63 min of job time
 #   for the 15 jobs run as two side-by-side multiruns (about 1.5-2.5 min a job on an idle
 #   machine; a motion fit ~1.5x a gated one); simulating each new volunteer adds about 1 min.
-# Measured (INR, experiments/README.md has the table): ASSD gating / no compensation / motion
-#   V1 0.61/0.97/0.67, V2 1.03/1.00/0.51, R1 0.47/1.37/0.47, R2 0.71/0.82/0.78, R3 0.51/0.99/0.52 mm;
-#   |diameter error| 0.05/3.03/20.72 (centreline failure at V1's cranial end), 0.22/2.19/1.08,
-#   3.22/4.07/2.03, 0.03/0.20/0.03, 1.80/0.84/1.34 mm; motion beats gating on ASSD 2/5, on the
-#   diameter 3/5 (issue 10's 4/5 not met); learned w AP 0.39-0.57 vs true 0.45-0.63, CC ~0 vs
-#   true -0.6 to -0.94 (barely observable in a sweep along the vessel).
+# Measured (INR, experiments/README.md has the table; diameters re-scored with the measure of
+#   cbdae71): ASSD gating / no compensation / motion / oracle (breathing=motion_oracle, w = truth)
+#   V1 0.61/0.97/0.67/0.43, V2 1.03/1.00/0.51/0.47, R1 0.47/1.37/0.47/0.45,
+#   R2 0.71/0.82/0.78/0.44, R3 0.51/0.99/0.52/0.40 mm; |diameter error| (own imaged region)
+#   0.08/3.08/3.34, 0.01/2.21/1.52, 3.12/3.54/2.17, 0.04/0.24/0.21, 2.97/2.48/0.03 mm; motion beats
+#   gating on ASSD 2/5, on the diameter 2/5 (issue 10's 4/5 not met), on the diameter against
+#   the whole sweep's truth 4/5; learned w AP 0.39-0.57 vs true 0.45-0.63, CC ~0 vs true -0.6
+#   to -0.94 (barely observable in a sweep along the vessel). The oracle (5 more jobs, ~4.5 min):
+#   python -m inrjax -m experiment=motion_vs_gating volunteer=v1,v2,r1,r2,r3 breathing=motion_oracle
 defaults:
   - override /mesh: paper
   - override /scan: free
