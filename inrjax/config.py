@@ -100,6 +100,9 @@ class BreathingConfig:
     ``w`` [3] in mm/mm, world frame).
     motion_w_from_truth: ``motion`` on simulated sweeps: fix ``w`` at the simulator's true
     motion (no residuals, not learned), the oracle that bounds what a learned ``w`` can reach.
+    motion_along_vessel: ``motion`` without ``motion_init_w``: start ``w`` at the shift along
+    the sweep axis estimated from the masks' calibre (:mod:`inrjax.breathing.along_vessel`),
+    where that estimate is informative.
     """
 
     mode: str = "none"
@@ -114,6 +117,7 @@ class BreathingConfig:
     motion_reference_mm: float = 1.0
     motion_init_w: Optional[List[float]] = None
     motion_w_from_truth: bool = False
+    motion_along_vessel: bool = False
 
 
 @dataclass

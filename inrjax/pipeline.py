@@ -157,6 +157,20 @@ def oracle_motion(cfg: Config, truth: Truth) -> Config:
     return dataclasses.replace(cfg, breathing=b)
 
 
+def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_mask: np.ndarray):
+    """``(cfg, estimate)``: the motion model's starting ``w`` along the sweep axis from the masks'
+    calibre (:mod:`inrjax.breathing.along_vessel`), set as ``motion_init_w`` where informative."""
+    from inrjax.breathing.along_vessel import estimate_along_vessel
+
+    est = estimate_along_vessel(sweep.labels, sweep.W_T_I, breath_mm, train_mask)
+    log.info("along-vessel breathing shift: c = %+.2f mm/mm along %s, gain %.3f (%s)", est.c,
+             np.round(est.axis, 2).tolist(), est.gain, "used" if est.informative else "not informative: w starts at 0")
+    if not est.informative:
+        return cfg, est
+    b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w])
+    return dataclasses.replace(cfg, breathing=b), est
+
+
 def breathing_state(cfg: Config, sweep: Sweep) -> np.ndarray | None:
     """``[N]`` breathing state (mm) of every frame for ``breathing=motion``, else ``None``.
 
@@ -467,6 +481,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     write_selection(out / "selection.npz", sweep, train_mask, held, semantic_weight)
     train_sweep = sweep.replace(labels=labels)
     breath = breathing_state(cfg, sweep)
+    along = None
+    if breath is not None and cfg.breathing.motion_along_vessel and cfg.breathing.motion_init_w is None:
+        cfg, along = start_along_vessel(cfg, sweep.replace(labels=labels), breath, train_mask)
+        write_json(out / "config.json", as_dict(cfg))
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
     # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
@@ -492,6 +510,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth))
+    if along is not None:
+        metrics.update(motion_along_vessel_c=along.c, motion_along_vessel_gain=along.gain,
+                       motion_along_vessel_used=along.informative,
+                       motion_init_w=None if cfg.breathing.motion_init_w is None else list(cfg.breathing.motion_init_w))
 
     # The canonical (exhale) field is supported where the corrected frames lie (seed 0's correction);
     # compounding of the same frames uses the same corrected poses.
