@@ -51,3 +51,23 @@ def test_bad_input_is_named():
         estimate_along_vessel(labels, W_T_I, s, grid=[-1.0, -0.5])
     with pytest.raises(ValueError, match="same place"):
         sweep_axis(np.tile(np.eye(4), (3, 1, 1)))
+
+
+def test_pipeline_starts_the_motion_model_from_an_informative_estimate_only():
+    from types import SimpleNamespace
+
+    from inrjax import pipeline
+    from inrjax.config import Config
+
+    cfg = Config()
+    cfg.breathing.mode, cfg.breathing.motion_along_vessel = "motion", True
+    for bulge, informative in ((6.0, True), (0.0, False)):
+        labels, W_T_I, s = _sweep(-0.8, bulge_mm=bulge)
+        got, est = pipeline.start_along_vessel(cfg, SimpleNamespace(labels=labels, W_T_I=W_T_I), s,
+                                               np.ones(len(s), bool))
+        assert est.informative is informative
+        if informative:
+            np.testing.assert_allclose(got.breathing.motion_init_w, [0.0, est.c, 0.0])
+            assert pipeline.motion_config(got).init_w == pytest.approx((0.0, est.c, 0.0))
+        else:
+            assert got.breathing.motion_init_w is None
