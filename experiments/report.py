@@ -67,6 +67,12 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", "python -m inrjax -m experiment=motion_vs_gating"])
         motion.main([str(d), "--out", str(a.figures / "motion_vs_gating.png")])
         done.append("motion_vs_gating")
+    held = a.root / "motion_vs_gating_heldout"  # one multirun per held-out seed: all of them
+    if held.exists() and any(held.rglob("metrics.json")):
+        tables.main(["motion_vs_gating", str(held), "--readme", str(a.readme), "--name", "motion_vs_gating_heldout",
+                     "--command", "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
+                                  "volunteer.seed=S volunteer.name=sS breathing=motion,exhale   # S = 7, 8, 11"])
+        done.append("motion_vs_gating_heldout")
     for exp in ABLATIONS:
         d = newest_run(a.root, exp)
         if d is None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -236,19 +237,21 @@ def motion_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
                     f"{f(d[0], '{:+.3f}')} vs {f(d[1], '{:+.3f}')} mm"))
         out.append((f"{vol.upper()}: motion roughness similar (within 10 %) or lower", None not in ro
                     and ro[0] <= 1.1 * ro[1], f"{f(ro[0], '{:.3f}')} vs {f(ro[1], '{:.3f}')} mm"))
-    out.append((f"motion beats gating on ASSD and diameter error on at least 4 of the {n} volunteers",
-                wins["both"] >= 4, f"ASSD {wins['assd']}/{n}, diameter {wins['diameter']}/{n}, "
+    need = math.ceil(0.8 * n)  # issue 10: 4 of 5
+    out.append((f"motion beats gating on ASSD and diameter error on at least {need} of the {n} volunteers",
+                wins["both"] >= need, f"ASSD {wins['assd']}/{n}, diameter {wins['diameter']}/{n}, "
                                   f"both {wins['both']}/{n}"))
-    out.append((f"motion |diameter error| against the whole sweep's truth lower than gating's on at least 4 of {n}",
-                wins["sweep_diameter"] >= 4, f"{wins['sweep_diameter']}/{n}"))
+    out.append((f"motion |diameter error| against the whole sweep's truth lower than gating's on at least {need} of {n}",
+                wins["sweep_diameter"] >= need, f"{wins['sweep_diameter']}/{n}"))
     oracle = [_against_gating(m["motion_oracle"].method("inr"), m["exhale"].method("inr"), sweep_truth_diameter(m))
               for m in vols.values() if "motion_oracle" in m and "exhale" in m]
     if oracle:  # not the acceptance (it knows the truth): what a learned w could reach
         k = len(oracle)
+        need_k = math.ceil(0.8 * k)
         wa, wd = sum(_lower(c["assd"]) for c in oracle), sum(_lower(c["diameter"], True) for c in oracle)
         ws = sum(_lower(c["sweep_diameter"], True) for c in oracle)
-        out.append((f"(oracle, true w) motion beats gating on ASSD and diameter error on at least 4 of the {k}",
-                    wa >= 4 and wd >= 4, f"ASSD {wa}/{k}, diameter {wd}/{k}, diameter against the sweep's truth {ws}/{k}"))
+        out.append((f"(oracle, true w) motion beats gating on ASSD and diameter error on at least {need_k} of the {k}",
+                    wa >= need_k and wd >= need_k, f"ASSD {wa}/{k}, diameter {wd}/{k}, diameter against the sweep's truth {ws}/{k}"))
     return out
 
 

@@ -1,0 +1,59 @@
+"""How well the along-vessel breathing shift is estimated from the masks' calibre, on simulated
+free-breathing sweeps whose true motion is known (issue 10).
+
+    python -m experiments.along_vessel --volunteers v1,v2,r1,r2,r3 --seeds 4,5,6,7,8,9,10,11
+
+``--seeds`` are ``volunteer=random`` seeds (4-11 were never used to build the estimator or pick
+its threshold). Each sweep is simulated (or read from ``cache_dir``) as ``motion_vs_gating``
+does; prints, per sweep, the estimate ``c`` along the sweep axis, the true one, the gain over
+``c = 0`` and whether the pipeline would use it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+
+def sweeps(volunteers: list[str], seeds: list[int]):
+    """``(name, sweep, truth)`` of each volunteer preset and random seed, free breathing."""
+    from hydra import compose, initialize_config_dir
+
+    from inrjax import pipeline
+    from inrjax.__main__ import CONFIG_DIR
+    from inrjax.config import register, to_typed
+
+    register()
+    runs = [(v, [f"volunteer={v}"]) for v in volunteers] + [
+        (f"seed {s}", ["volunteer=random", f"volunteer.seed={s}"]) for s in seeds]
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
+        for name, ov in runs:
+            cfg = to_typed(compose("config", overrides=["experiment=motion_vs_gating", "breathing=motion", *ov]))
+            sweep, truth = pipeline.load_data(cfg)
+            yield name, sweep, truth
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--volunteers", default="v1,v2,r1,r2,r3")
+    ap.add_argument("--seeds", default="4,5,6,7,8,9,10,11")
+    a = ap.parse_args(argv)
+    from inrjax.breathing.along_vessel import estimate_along_vessel
+    from inrjax.breathing.phase import breathing_state_mm
+
+    vols = [v for v in a.volunteers.split(",") if v]
+    seeds = [int(s) for s in a.seeds.split(",") if s]
+    print(f"{'sweep':>8} {'c est':>6} {'c true':>6} {'gain':>6}  used")
+    for name, sweep, truth in sweeps(vols, seeds):
+        s, _ = breathing_state_mm(sweep.trajectory, sweep.timestamps)
+        est = estimate_along_vessel(sweep.labels, sweep.W_T_I, s, sweep.valid)
+        true_c = float(np.asarray(truth.motion_w) @ est.axis)
+        print(f"{name:>8} {est.c:+6.2f} {true_c:+6.2f} {est.gain:6.3f}  {'yes' if est.informative else 'no'}",
+              flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
