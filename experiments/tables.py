@@ -146,7 +146,10 @@ MOTION_COLUMNS = tuple({c[0]: c for c in COLUMNS}[k] for k in (
 def by_volunteer(runs: list[Run]) -> dict[str, dict[str, Run]]:
     """``{volunteer: {breathing mode: run}}``, volunteers in name order (v1, v2 before r1.. by name)."""
     out: dict[str, dict[str, Run]] = {}
-    for r in sorted(runs, key=lambda r: (r.volunteer[0] != "v", r.volunteer)):
+    def natural(name: str):  # s7 before s11
+        return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+    for r in sorted(runs, key=lambda r: (r.volunteer[0] != "v", natural(r.volunteer))):
         out.setdefault(r.volunteer, {})[r.filter] = r
     return out
 
