@@ -20,6 +20,15 @@ TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
 ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh")
 
 
+# motion_vs_gating variants: README block (= multirun folder) -> the command that made them
+MOTION_EXTRA = {
+    "motion_vs_gating_heldout": "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
+                                "volunteer.seed=S volunteer.name=sS breathing=motion,exhale   # S = 7, 8, 11",
+    "motion_vs_gating_long": "python -m inrjax -m experiment=motion_vs_gating sim.n_frames=800 "
+                             "hydra.sweep.dir=multirun/motion_vs_gating_long/final",
+}
+
+
 def newest_run(root: Path, experiment: str) -> Path | None:
     """The newest directory under ``root/experiment`` that holds finished jobs, if any."""
     base = root / experiment
@@ -67,12 +76,11 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", "python -m inrjax -m experiment=motion_vs_gating"])
         motion.main([str(d), "--out", str(a.figures / "motion_vs_gating.png")])
         done.append("motion_vs_gating")
-    held = a.root / "motion_vs_gating_heldout"  # one multirun per held-out seed: all of them
-    if held.exists() and any(held.rglob("metrics.json")):
-        tables.main(["motion_vs_gating", str(held), "--readme", str(a.readme), "--name", "motion_vs_gating_heldout",
-                     "--command", "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
-                                  "volunteer.seed=S volunteer.name=sS breathing=motion,exhale   # S = 7, 8, 11"])
-        done.append("motion_vs_gating_heldout")
+    for name, command in MOTION_EXTRA.items():  # every multirun under the folder, not the newest
+        d = a.root / name
+        if d.exists() and any(d.rglob("metrics.json")):
+            tables.main(["motion_vs_gating", str(d), "--readme", str(a.readme), "--name", name, "--command", command])
+            done.append(name)
     for exp in ABLATIONS:
         d = newest_run(a.root, exp)
         if d is None:
