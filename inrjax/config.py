@@ -103,6 +103,9 @@ class BreathingConfig:
     motion_along_vessel: ``motion`` without ``motion_init_w``: start ``w`` at the shift along
     the sweep axis estimated from the masks' calibre (:mod:`inrjax.breathing.along_vessel`),
     where that estimate is informative.
+    motion_hold_along_vessel: with ``motion_along_vessel``, hold ``w``'s component along the
+    sweep axis at that start (the estimate, or 0 where it is uninformative); the fit moves the rest.
+    motion_hold_axis: the unit world axis that holds (set from the sweep by the above, or given).
     """
 
     mode: str = "none"
@@ -118,6 +121,8 @@ class BreathingConfig:
     motion_init_w: Optional[List[float]] = None
     motion_w_from_truth: bool = False
     motion_along_vessel: bool = False
+    motion_hold_along_vessel: bool = False
+    motion_hold_axis: Optional[List[float]] = None
 
 
 @dataclass

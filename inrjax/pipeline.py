@@ -144,7 +144,8 @@ def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
     return motion_lib.MotionConfig(residual=b.motion_residual, lr_scale=b.motion_lr_scale, l2=b.motion_l2,
                                    smooth=b.motion_smooth, warmup=b.motion_warmup, register=b.motion_register,
                                    reference_mm=b.motion_reference_mm,
-                                   init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)))
+                                   init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)),
+                                   hold_axis=None if b.motion_hold_axis is None else tuple(map(float, b.motion_hold_axis)))
 
 
 def oracle_motion(cfg: Config, truth: Truth) -> Config:
@@ -165,9 +166,9 @@ def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_m
     est = estimate_along_vessel(sweep.labels, sweep.W_T_I, breath_mm, train_mask)
     log.info("along-vessel breathing shift: c = %+.2f mm/mm along %s, gain %.3f (%s)", est.c,
              np.round(est.axis, 2).tolist(), est.gain, "used" if est.informative else "not informative: w starts at 0")
-    if not est.informative:
-        return cfg, est
-    b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w])
+    hold = [float(x) for x in est.axis] if cfg.breathing.motion_hold_along_vessel else None
+    b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w] if est.informative else None,
+                            motion_hold_axis=hold)
     return dataclasses.replace(cfg, breathing=b), est
 
 

@@ -54,6 +54,8 @@ class MotionConfig:
       init_w: ``[3]`` starting ``w`` (mm/mm, world frame), e.g. from a respiratory-motion
         prior or an earlier estimate; ``None``: zero (the plain model). With ``lr_scale=0``
         and no residuals it is a fixed, known correction.
+      hold_axis: ``[3]`` unit direction (world) along which ``w`` is held at its start: the
+        fit moves only its component across it (``None``: all of ``w`` learns).
     """
 
     residual: bool = True
@@ -64,6 +66,7 @@ class MotionConfig:
     register: float = 0.0
     reference_mm: float = 1.0
     init_w: tuple[float, float, float] | None = None
+    hold_axis: tuple[float, float, float] | None = None
 
     def __post_init__(self):
         if not 0.0 <= self.warmup < 1.0:
@@ -72,6 +75,9 @@ class MotionConfig:
             raise ValueError(f"motion register={self.register}: warm-up and registration exceed the schedule")
         if self.init_w is not None and (len(self.init_w) != 3 or not all(map(math.isfinite, self.init_w))):
             raise ValueError(f"motion init_w={self.init_w}: must be 3 finite numbers (mm/mm)")
+        if self.hold_axis is not None and (len(self.hold_axis) != 3
+                                           or not abs(math.hypot(*self.hold_axis) - 1.0) < 1e-6):
+            raise ValueError(f"motion hold_axis={self.hold_axis}: must be a unit 3-vector")
 
 
 def init_params(num_slots: int, cfg: MotionConfig) -> dict:

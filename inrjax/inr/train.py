@@ -270,8 +270,11 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         if motion is not None:  # the correction's own learning rate (0: frozen at zero)
             scale = hyper.motion_lr_scale * jnp.asarray(joint, jnp.float32)  # frozen in the warm-up
             on = jnp.asarray(field_on, jnp.float32)  # the field is frozen while frames register to it
-            updates = {"field": jax.tree.map(lambda u: u * on, updates["field"]),
-                       "motion": jax.tree.map(lambda u: u * scale, updates["motion"])}
+            mot = jax.tree.map(lambda u: u * scale, updates["motion"])
+            if motion.hold_axis is not None:  # w keeps its start along the held axis
+                a = jnp.asarray(motion.hold_axis, jnp.float32)
+                mot = {**mot, "w": mot["w"] - jnp.dot(mot["w"], a) * a}
+            updates = {"field": jax.tree.map(lambda u: u * on, updates["field"]), "motion": mot}
         params = optax.apply_updates(state.params, updates)
         return state.replace(params=params, opt_state=opt_state), {"loss": loss, **parts}
 

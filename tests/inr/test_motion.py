@@ -210,3 +210,15 @@ def test_oracle_fixes_the_true_w_and_needs_a_simulated_truth():
         pipeline.oracle_motion(cfg, pipeline.Truth())
     with pytest.raises(ValueError, match="init_w"):
         motion_lib.MotionConfig(init_w=(0.0, float("nan"), 1.0))
+
+
+def test_hold_axis_keeps_w_along_it_and_learns_the_rest():
+    sweep, data, _, _ = _small("pixels")
+    tc = SMALL_TRAIN["pixels"]
+    mc = motion_lib.MotionConfig(init_w=(0.0, -0.5, 0.0), hold_axis=(0.0, 1.0, 0.0))
+    fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, motion=mc)
+    st, _ = run_fit(fit, data, jax.random.PRNGKey(4), Hyper.from_config(tc, mc), progress=False)
+    w = np.asarray(st.params["motion"]["w"])
+    assert w[1] == np.float32(-0.5) and np.abs(w[[0, 2]]).max() > 1e-3
+    with pytest.raises(ValueError, match="unit 3-vector"):
+        motion_lib.MotionConfig(hold_axis=(0.0, 2.0, 0.0))
