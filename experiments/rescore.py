@@ -22,8 +22,7 @@ import yaml
 from experiments.results import find_runs
 from inrjax.config import as_dict, to_typed
 from inrjax.io.results import write_json
-from inrjax.metrics.diameter import max_diameter
-from inrjax.pipeline import score_methods
+from inrjax.pipeline import score_methods, truth_max_diameter
 from inrjax.sampling.grid import Grid
 from inrjax.types import Mesh
 
@@ -70,11 +69,7 @@ def rescore(run_dir: Path, overrides: list[str]) -> dict:
     truth = Mesh.from_trimesh(trimesh.load(truth_path)) if truth_path.exists() else None
     truth_diameter = metrics.get("truth_max_diameter_imaged_mm")
     if truth is not None:  # measured again: the diameter measure may have changed since the run
-        try:
-            truth_diameter = max_diameter(truth)["max_diameter_mm"]
-        except ValueError as e:
-            print(f"{run_dir}: truth diameter: {e}", file=sys.stderr)
-            truth_diameter = None
+        truth_diameter = truth_max_diameter(truth)
         metrics["truth_max_diameter_imaged_mm"] = truth_diameter
     new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth, truth_diameter)
     metrics.setdefault("methods_before_rescore", metrics.get("methods"))

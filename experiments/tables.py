@@ -179,8 +179,8 @@ def motion_vs_gating_table(runs: list[Run]) -> str:
             cells = [fmt(inr, k, spec) for k, _, spec in MOTION_COLUMNS]
             if "mesh_error" in inr:
                 cells[0] = f"mesh failed: {inr['mesh_error'][:40]}"
-            d = _num(inr, "max_diameter_mm")
-            cells.append("-" if d is None or sweep_truth is None else f"{d - sweep_truth:+.2f}")
+            e = _sweep_error(inr, sweep_truth)
+            cells.append("-" if e is None else f"{e:+.2f}")
             rows.append([vol.upper(), COMPENSATION_NAMES.get(mode, mode), str(r.metrics.get("train_frames", "-"))]
                         + cells + [_w(r.metrics.get("motion_w")), _w(r.metrics.get("motion_w_true"))])
     return markdown(header, rows)
@@ -195,16 +195,18 @@ def sweep_truth_diameter(modes: dict[str, Run]) -> float | None:
     return max(vals) if vals else None
 
 
+def _sweep_error(method: dict[str, Any], sweep_truth: float | None) -> float | None:
+    """A method's maximum diameter minus the whole sweep's true one (mm), where both are known."""
+    d = _num(method, "max_diameter_mm")
+    return None if d is None or sweep_truth is None else d - sweep_truth
+
+
 def _against_gating(mo: dict[str, Any], ga: dict[str, Any], sweep_truth: float | None) -> dict[str, tuple]:
     """``(motion, gating)`` pairs of ASSD, diameter error (each in its own imaged region), the
     diameter error against the whole sweep's truth, and roughness mean."""
-    def sweep_err(m):
-        d = _num(m, "max_diameter_mm")
-        return None if d is None or sweep_truth is None else d - sweep_truth
-
     return {"assd": (_num(mo, "assd_mm"), _num(ga, "assd_mm")),
             "diameter": (_num(mo, "diameter_error_mm"), _num(ga, "diameter_error_mm")),
-            "sweep_diameter": (sweep_err(mo), sweep_err(ga)),
+            "sweep_diameter": (_sweep_error(mo, sweep_truth), _sweep_error(ga, sweep_truth)),
             "roughness": (_num(mo, "laplacian_mean_mm"), _num(ga, "laplacian_mean_mm"))}
 
 

@@ -331,6 +331,17 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
     return np.asarray(res.volume, np.float32).transpose(2, 1, 0)
 
 
+def truth_max_diameter(truth_mesh: Mesh) -> float | None:
+    """Maximum diameter (mm) of the imaged truth's mesh; ``None`` (logged) where it is not a tube."""
+    from inrjax.metrics.diameter import max_diameter
+
+    try:
+        return max_diameter(truth_mesh)["max_diameter_mm"]
+    except ValueError as e:
+        log.warning("truth diameter: %s", e)
+        return None
+
+
 def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth_diameter_mm: float | None) -> dict[str, Any]:
     """Roughness (paper Table I) and, with a truth, ASSD/HD95/Dice/volume change/diameter error.
 
@@ -484,7 +495,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     breath = breathing_state(cfg, sweep)
     along = None
     if breath is not None and cfg.breathing.motion_along_vessel and cfg.breathing.motion_init_w is None:
-        cfg, along = start_along_vessel(cfg, sweep.replace(labels=labels), breath, train_mask)
+        cfg, along = start_along_vessel(cfg, train_sweep, breath, train_mask)
         write_json(out / "config.json", as_dict(cfg))
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
     mcfg, tcfg = model_config(cfg, sweep.num_classes), train_config(cfg)
@@ -540,14 +551,9 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     truth_mesh, truth_diameter = None, None
     truth_prob = truth_probability(truth, grid, covered)
     if truth_prob is not None:
-        from inrjax.metrics.diameter import max_diameter
-
         truth_mesh, _ = extract_mesh(cfg, truth_prob, grid, method="cubes")
         write_mesh(out / "truth_mesh", truth_mesh)
-        try:
-            truth_diameter = max_diameter(truth_mesh)["max_diameter_mm"]
-        except ValueError as e:
-            log.warning("truth diameter: %s", e)
+        truth_diameter = truth_max_diameter(truth_mesh)
         metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_mm=truth.max_diameter_mm)
     compounded = None
     if cfg.baseline.enabled:

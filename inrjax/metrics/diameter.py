@@ -176,8 +176,8 @@ def centreline(mesh: Mesh, step_mm: float = 1.0, iters: int = 2, smooth_mm: floa
     pts = np.array([x["centroid"] for x in secs])
     # Orthogonal sections keep the cut points within twice the largest radius seen, so a
     # curved vessel passing near itself does not join the section.
-    r_max = max(x["diameter_mm"] for x in secs)
     diam = [x["diameter_mm"] for x in secs]
+    r_max = max(diam)
     for _ in range(iters + 1):
         pts = _resample(pts, step_mm)
         pts = ndimage.gaussian_filter1d(pts, smooth_mm / step_mm, axis=0, mode="nearest")
