@@ -159,13 +159,15 @@ def oracle_motion(cfg: Config, truth: Truth) -> Config:
 
 
 def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_mask: np.ndarray):
-    """``(cfg, estimate)``: the motion model's starting ``w`` along the sweep axis from the masks'
-    calibre (:mod:`inrjax.breathing.along_vessel`), set as ``motion_init_w`` where informative."""
+    """``(cfg, estimate)``: the motion model's starting ``w`` (along the sweep axis and along AP)
+    estimated from the images (:mod:`inrjax.breathing.along_vessel`), set as ``motion_init_w``
+    where informative."""
     from inrjax.breathing.along_vessel import estimate_along_vessel
 
-    est = estimate_along_vessel(sweep.labels, sweep.W_T_I, breath_mm, train_mask)
-    log.info("along-vessel breathing shift: c = %+.2f mm/mm along %s, gain %.3f (%s)", est.c,
-             np.round(est.axis, 2).tolist(), est.gain, "used" if est.informative else "not informative: w starts at 0")
+    est = estimate_along_vessel(sweep.frames, sweep.labels, sweep.W_T_I, breath_mm, train_mask)
+    log.info("breathing shift from the images: c = %+.2f mm/mm along %s, ap = %.2f, gain %.3f (%s)", est.c,
+             np.round(est.axis, 2).tolist(), est.ap, est.gain,
+             "used" if est.informative else "not informative: w starts at 0")
     hold = [float(x) for x in est.axis] if cfg.breathing.motion_hold_along_vessel else None
     b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w] if est.informative else None,
                             motion_hold_axis=hold)
@@ -523,7 +525,8 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth))
     if along is not None:
-        metrics.update(motion_along_vessel_c=along.c, motion_along_vessel_gain=along.gain,
+        metrics.update(motion_along_vessel_c=along.c, motion_along_vessel_ap=along.ap,
+                       motion_along_vessel_gain=along.gain,
                        motion_along_vessel_used=along.informative,
                        motion_init_w=None if cfg.breathing.motion_init_w is None else list(cfg.breathing.motion_init_w))
 

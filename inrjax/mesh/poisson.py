@@ -8,7 +8,7 @@ component, with a report of whether it is watertight.
 from __future__ import annotations
 
 import numpy as np
-import pymeshlab
+
 import trimesh
 
 from inrjax.mesh import boundary as boundary_lib
@@ -41,6 +41,8 @@ def screened_poisson(
         raise MeshingError(f"points/normals: expected two [N, 3], got {list(points.shape)}, {list(normals.shape)}")
     if len(points) < 10:
         raise MeshingError(f"points: screened Poisson needs at least 10 points, got {len(points)}")
+    import pymeshlab  # lazy: the GPU machine has no pymeshlab (mesh by cubes there)
+
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points, v_normals_matrix=normals))
     ms.generate_surface_reconstruction_screened_poisson(

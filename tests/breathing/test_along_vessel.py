@@ -1,54 +1,85 @@
-"""The along-vessel breathing shift from the masks' calibre: recovered on an analytic tube
-whose calibre changes along the sweep, reported uninformative on a uniform one."""
+"""The breathing shift of the anatomy from the images: recovered on an analytic sweep through a
+textured rest anatomy that moves along the vessel and in depth; reported uninformative where
+nothing changes along the vessel."""
 
 import numpy as np
 import pytest
 
-from inrjax.breathing.along_vessel import estimate_along_vessel, sweep_axis
+from inrjax.breathing.along_vessel import estimate_along_vessel, rest_depth_bands, sweep_axis
+
+_WAVES = [((0.0, 2 * np.pi / 9.0, 2 * np.pi / 13.0), 0.3), ((0.0, -2 * np.pi / 14.0, 2 * np.pi / 7.0), 1.1),
+          ((2 * np.pi / 11.0, 2 * np.pi / 6.0, 0.0), 2.0), ((0.0, 0.0, 2 * np.pi / 10.0), 0.7)]
 
 
-def _sweep(c_true: float, bulge_mm: float, n: int = 400, px: int = 48):
-    """Transverse frames stepping 0.15 mm along +y at 10 Hz through a tube of radius
-    ``8 + bulge * exp(-((y - 30) / 8)^2 / 2)`` mm, the anatomy shifted along y by
-    ``c_true * s(t)``, with ``s`` a 4 s Lujan-like breath of 8 mm (exhale plateau)."""
+def _sweep(c_true: float, ap_true: float = 0.6, along: bool = True, n: int = 400, px: int = 48, seed: int = 0):
+    """Transverse frames (1 mm pixels, ``u -> x``, ``v -> -z``) stepping 0.15 mm along +y at 10 Hz
+    on a skin that rises by ``s(t)`` (a 4 s breath of 8 mm with an exhale plateau), the anatomy
+    moved by ``s (0, c_true, ap_true)``. The rest anatomy is a sum of plane waves (without any
+    along-``y`` component when ``along`` is false); a probe-fixed bright wall fills the top
+    quarter; each frame has its own noise. Labels: a disc (the aorta) in the centre."""
+    rng = np.random.default_rng(seed)
     t = np.arange(n) / 10.0
     s = 8.0 * np.sin(np.pi * t / 4.0) ** 4
     y = 0.15 * np.arange(n)
-    y_rest = y - c_true * s
-    r = 8.0 + bulge_mm * np.exp(-0.5 * ((y_rest - 30.0) / 8.0) ** 2)
-    v, u = np.mgrid[0:px, 0:px] - (px - 1) / 2.0  # 1 mm pixels, tube centred
-    labels = (np.hypot(u, v)[None] <= r[:, None, None]).astype(np.int32)
+    v, u = np.mgrid[0:px, 0:px].astype(np.float64)
+    x_rest = (u - (px - 1) / 2.0)[None]
+    z_rest = (s[:, None, None] - v[None]) - ap_true * s[:, None, None]
+    y_rest = (y - c_true * s)[:, None, None] + 0.0 * v[None]
+    img = np.full((n, px, px), 0.5)
+    for (kx, ky, kz), phase in _WAVES:
+        img += 0.1 * np.sin(kx * x_rest + (ky if along else 0.0) * y_rest + kz * z_rest + phase)
+    img[:, : px // 4] = 0.9
+    img += rng.normal(0.0, 0.05, img.shape)
+    labels = (np.hypot(u - (px - 1) / 2.0, v - (px - 1) / 2.0) <= 8.0)[None].repeat(n, 0).astype(np.int32)
     W_T_I = np.tile(np.eye(4), (n, 1, 1))
-    W_T_I[:, :3, 0], W_T_I[:, :3, 1] = [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]  # u -> x, v -> -z
-    W_T_I[:, 1, 3] = y
-    return labels, W_T_I, s
+    W_T_I[:, :3, 0], W_T_I[:, :3, 1], W_T_I[:, :3, 2] = [1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]
+    W_T_I[:, 1, 3], W_T_I[:, 2, 3] = y, s
+    return img.astype(np.float32), labels, W_T_I, s
 
 
 @pytest.mark.parametrize("c_true", [-0.8, 0.5])
-def test_recovers_the_shift_where_the_calibre_changes(c_true):
-    labels, W_T_I, s = _sweep(c_true, bulge_mm=6.0)
-    est = estimate_along_vessel(labels, W_T_I, s)
-    np.testing.assert_allclose(est.axis, [0.0, 1.0, 0.0], atol=1e-9)
+def test_recovers_the_shift_along_the_vessel_and_in_depth(c_true):
+    frames, labels, W_T_I, s = _sweep(c_true)
+    est = estimate_along_vessel(frames, labels, W_T_I, s)
+    np.testing.assert_allclose(est.axis, [0.0, 1.0, 0.0], atol=1e-3)
     assert est.informative and est.gain > 0.3, est.gain
     assert est.c == pytest.approx(c_true, abs=0.1)
-    np.testing.assert_allclose(est.w, [0.0, est.c, 0.0])
+    assert est.ap == pytest.approx(0.6, abs=0.1)
+    np.testing.assert_allclose(est.w, [0.0, est.c, est.ap], atol=1e-3)
 
 
-def test_uniform_tube_is_not_informative():
-    labels, W_T_I, s = _sweep(-0.8, bulge_mm=0.0)
-    est = estimate_along_vessel(labels, W_T_I, s)
-    assert not est.informative and est.gain < 0.1
+def test_nothing_along_the_vessel_is_not_informative():
+    frames, labels, W_T_I, s = _sweep(-0.8, along=False)
+    est = estimate_along_vessel(frames, labels, W_T_I, s)
+    assert not est.informative and est.gain < 0.1, (est.gain, est.c)
     np.testing.assert_array_equal(est.w, np.zeros(3))
 
 
+def test_rest_depth_bands_follow_the_shift_exactly():
+    """A frame whose rows are ``v`` and a copy shifted by 2.5 rows (and told so) give equal bands."""
+    v = np.arange(40, dtype=np.float64)
+    frame = np.repeat((np.sin(v / 3.0) + v / 40.0)[:, None], 16, 1)
+    W_T_I = np.tile(np.eye(4), (2, 1, 1))
+    W_T_I[:, :3, 1] = [0.0, 0.0, -1.0]
+    shifted = np.repeat((np.sin((v + 2.5) / 3.0) + (v + 2.5) / 40.0)[:, None], 16, 1)  # anatomy 2.5 mm shallower
+    f = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.array([0.0, -2.5]), bands=4, columns=2)
+    np.testing.assert_allclose(f[1], f[0], atol=0.02)  # linear interpolation of a smooth profile
+    f_wrong = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.zeros(2), bands=4, columns=2)
+    assert np.abs(f_wrong[1] - f_wrong[0]).max() > 0.1
+
+
 def test_bad_input_is_named():
-    labels, W_T_I, s = _sweep(-0.8, bulge_mm=6.0, n=40)
+    frames, labels, W_T_I, s = _sweep(-0.8, n=40)
     with pytest.raises(ValueError, match="same 40 frames"):
-        estimate_along_vessel(labels, W_T_I[:-1], s)
+        estimate_along_vessel(frames, labels, W_T_I[:-1], s)
+    with pytest.raises(ValueError, match="same 40 frames"):
+        estimate_along_vessel(frames[:, :-1], labels, W_T_I, s)
     with pytest.raises(ValueError, match="aorta mask"):
-        estimate_along_vessel(np.zeros_like(labels), W_T_I, s)
+        estimate_along_vessel(frames, np.zeros_like(labels), W_T_I, s)
     with pytest.raises(ValueError, match="must contain 0"):
-        estimate_along_vessel(labels, W_T_I, s, grid=[-1.0, -0.5])
+        estimate_along_vessel(frames, labels, W_T_I, s, grid=[-1.0, -0.5])
+    with pytest.raises(ValueError, match="does not vary"):
+        estimate_along_vessel(frames, labels, W_T_I, np.zeros_like(s))
     with pytest.raises(ValueError, match="same place"):
         sweep_axis(np.tile(np.eye(4), (3, 1, 1)))
 
@@ -61,13 +92,13 @@ def test_pipeline_starts_the_motion_model_from_an_informative_estimate_only():
 
     cfg = Config()
     cfg.breathing.mode, cfg.breathing.motion_along_vessel = "motion", True
-    for bulge, informative in ((6.0, True), (0.0, False)):
-        labels, W_T_I, s = _sweep(-0.8, bulge_mm=bulge)
-        got, est = pipeline.start_along_vessel(cfg, SimpleNamespace(labels=labels, W_T_I=W_T_I), s,
-                                               np.ones(len(s), bool))
+    for along, informative in ((True, True), (False, False)):
+        frames, labels, W_T_I, s = _sweep(-0.8, along=along)
+        sweep = SimpleNamespace(frames=frames, labels=labels, W_T_I=W_T_I)
+        got, est = pipeline.start_along_vessel(cfg, sweep, s, np.ones(len(s), bool))
         assert est.informative is informative
         if informative:
-            np.testing.assert_allclose(got.breathing.motion_init_w, [0.0, est.c, 0.0])
-            assert pipeline.motion_config(got).init_w == pytest.approx((0.0, est.c, 0.0))
+            np.testing.assert_allclose(got.breathing.motion_init_w, [0.0, est.c, est.ap], atol=1e-3)
+            assert pipeline.motion_config(got).init_w == pytest.approx((0.0, est.c, est.ap), abs=1e-3)
         else:
             assert got.breathing.motion_init_w is None
