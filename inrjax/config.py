@@ -100,12 +100,16 @@ class BreathingConfig:
     ``w`` [3] in mm/mm, world frame).
     motion_w_from_truth: ``motion`` on simulated sweeps: fix ``w`` at the simulator's true
     motion (no residuals, not learned), the oracle that bounds what a learned ``w`` can reach.
-    motion_along_vessel: ``motion`` without ``motion_init_w``: start ``w`` at the shift along
-    the sweep axis estimated from the masks' calibre (:mod:`inrjax.breathing.along_vessel`),
-    where that estimate is informative.
+    motion_along_vessel: ``motion`` without ``motion_init_w``: start ``w`` at the anatomy's
+    shift along the sweep axis and along AP estimated from the images
+    (:mod:`inrjax.breathing.along_vessel`), where that estimate is informative.
     motion_hold_along_vessel: with ``motion_along_vessel``, hold ``w``'s component along the
     sweep axis at that start (the estimate, or 0 where it is uninformative); the fit moves the rest.
     motion_hold_axis: the unit world axis that holds (set from the sweep by the above, or given).
+    motion_w_lr_scale: ``w``'s learning rate relative to the residuals' (0: held at its start).
+    motion_hold_estimate: with ``motion_along_vessel``, hold all of ``w`` at the images' estimate
+    where it is informative (``motion_w_lr_scale = 0``; the residuals still learn); where it is
+    not, ``w`` learns from 0 as before.
     """
 
     mode: str = "none"
@@ -123,6 +127,8 @@ class BreathingConfig:
     motion_along_vessel: bool = False
     motion_hold_along_vessel: bool = False
     motion_hold_axis: Optional[List[float]] = None
+    motion_w_lr_scale: float = 1.0
+    motion_hold_estimate: bool = False
 
 
 @dataclass

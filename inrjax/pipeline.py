@@ -145,7 +145,8 @@ def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
                                    smooth=b.motion_smooth, warmup=b.motion_warmup, register=b.motion_register,
                                    reference_mm=b.motion_reference_mm,
                                    init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)),
-                                   hold_axis=None if b.motion_hold_axis is None else tuple(map(float, b.motion_hold_axis)))
+                                   hold_axis=None if b.motion_hold_axis is None else tuple(map(float, b.motion_hold_axis)),
+                                   w_lr_scale=b.motion_w_lr_scale)
 
 
 def oracle_motion(cfg: Config, truth: Truth) -> Config:
@@ -171,6 +172,8 @@ def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_m
     hold = [float(x) for x in est.axis] if cfg.breathing.motion_hold_along_vessel else None
     b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w] if est.informative else None,
                             motion_hold_axis=hold)
+    if cfg.breathing.motion_hold_estimate and est.informative:
+        b = dataclasses.replace(b, motion_w_lr_scale=0.0)
     return dataclasses.replace(cfg, breathing=b), est
 
 

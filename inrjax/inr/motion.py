@@ -56,6 +56,8 @@ class MotionConfig:
         and no residuals it is a fixed, known correction.
       hold_axis: ``[3]`` unit direction (world) along which ``w`` is held at its start: the
         fit moves only its component across it (``None``: all of ``w`` learns).
+      w_lr_scale: ``w``'s learning rate relative to the residuals' (0: ``w`` held at its start,
+        e.g. an image-based estimate, while the residuals still learn).
     """
 
     residual: bool = True
@@ -67,6 +69,7 @@ class MotionConfig:
     reference_mm: float = 1.0
     init_w: tuple[float, float, float] | None = None
     hold_axis: tuple[float, float, float] | None = None
+    w_lr_scale: float = 1.0
 
     def __post_init__(self):
         if not 0.0 <= self.warmup < 1.0:
@@ -78,6 +81,8 @@ class MotionConfig:
         if self.hold_axis is not None and (len(self.hold_axis) != 3
                                            or not abs(math.hypot(*self.hold_axis) - 1.0) < 1e-6):
             raise ValueError(f"motion hold_axis={self.hold_axis}: must be a unit 3-vector")
+        if not (math.isfinite(self.w_lr_scale) and self.w_lr_scale >= 0.0):
+            raise ValueError(f"motion w_lr_scale={self.w_lr_scale}: must be finite and >= 0")
 
 
 def init_params(num_slots: int, cfg: MotionConfig) -> dict:

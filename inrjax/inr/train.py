@@ -271,6 +271,8 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             scale = hyper.motion_lr_scale * jnp.asarray(joint, jnp.float32)  # frozen in the warm-up
             on = jnp.asarray(field_on, jnp.float32)  # the field is frozen while frames register to it
             mot = jax.tree.map(lambda u: u * scale, updates["motion"])
+            if motion.w_lr_scale != 1.0:
+                mot = {**mot, "w": mot["w"] * motion.w_lr_scale}
             if motion.hold_axis is not None:  # w keeps its start along the held axis
                 a = jnp.asarray(motion.hold_axis, jnp.float32)
                 mot = {**mot, "w": mot["w"] - jnp.dot(mot["w"], a) * a}
