@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# What the first GPU call (2026-12-14, bench/NOTES.md) did not reach, in ~4 min of one device call:
+#   source bench/device_env.sh .whl_gpu && bash bench/gpu_followup.sh
+# 1. sim_images with 8 frames per volunteer (is vmapping over volunteers near-linear where one
+#    volunteer does not fill the card?); 2. the precision accuracy fits of fit_throughput (no
+#    throughput part); 3. time to quality of the pixel-batch presets; 4. cohort scaling at 4,096.
+set -u
+OUT=${OUT:-/tmp/gpu_followup}; mkdir -p "$OUT"
+cd "$(dirname "$0")/.."
+export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
+run() { local name=$1 lim=$2; shift 2; local t0=$SECONDS
+  timeout -k 5 "$lim" python "$@" > "$OUT/$name.log" 2>&1; echo "$name rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"; }
+nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv > "$OUT/gpu.txt" 2>&1
+run sim_images_8f ${LIM_SI:-40} bench/sim_images.py --frames 8 --volunteers 8 --repeats 3
+run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --no-slice --batches 16384 --repeats 1 --chunk 20 \
+  --precisions float32,tensorfloat32,model_bf16 --matmul-n 4096 --copy-mb 256 --acc-steps 2000 --acc-batch 16384 \
+  --acc-frames 48 --acc-px 128 --json "$OUT/fit_accuracy.json"
+run time_to_quality ${LIM_TQ:-80} bench/time_to_quality.py --frames 300 --px 256 --presets px16k,px16k_bf16,fast16k \
+  --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
+run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
+  --frames 32 --px 128 --json "$OUT/cohort_4096.json"
+for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096; do echo "--- $f"; grep -v -i warp "$OUT/$f".* | tail -14; done
