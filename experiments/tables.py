@@ -187,9 +187,15 @@ def motion_vs_gating_table(runs: list[Run]) -> str:
 
 
 def sweep_truth_diameter(modes: dict[str, Run]) -> float | None:
-    """The true maximum diameter inside the whole sweep's imaged region: the largest of the
-    runs' imaged truths (each method is otherwise scored inside its own imaged region, and
-    gating's ends at the last exhale, short of an aneurysm the sweep ends in)."""
+    """The true maximum diameter inside the whole sweep's imaged region (each method is otherwise
+    scored inside its own imaged region, and gating's ends at the last exhale, short of an
+    aneurysm the sweep ends in): the oracle's imaged truth where it ran (its frames are mapped
+    by the true motion, so its region is the anatomy the sweep saw), else the largest of the
+    runs' (a wrong ``w`` moves a region's ends)."""
+    oracle = modes.get("motion_oracle")
+    v = None if oracle is None else oracle.metrics.get("truth_max_diameter_imaged_mm")
+    if isinstance(v, (int, float)):
+        return float(v)
     vals = [v for v in (r.metrics.get("truth_max_diameter_imaged_mm") for r in modes.values())
             if isinstance(v, (int, float))]
     return max(vals) if vals else None
