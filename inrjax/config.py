@@ -107,6 +107,7 @@ class BreathingConfig:
     sweep axis at that start (the estimate, or 0 where it is uninformative); the fit moves the rest.
     motion_hold_axis: the unit world axis that holds (set from the sweep by the above, or given).
     motion_w_lr_scale: ``w``'s learning rate relative to the residuals' (0: held at its start).
+    motion_w_prior: weight of ``|w - motion_init_w|^2`` in the loss (a soft pull to the start).
     motion_hold_estimate: with ``motion_along_vessel``, hold all of ``w`` at the images' estimate
     where it is informative (``motion_w_lr_scale = 0``; the residuals still learn); where it is
     not, ``w`` learns from 0 as before.
@@ -128,6 +129,7 @@ class BreathingConfig:
     motion_hold_along_vessel: bool = False
     motion_hold_axis: Optional[List[float]] = None
     motion_w_lr_scale: float = 1.0
+    motion_w_prior: float = 0.0
     motion_hold_estimate: bool = False
 
 

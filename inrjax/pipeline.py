@@ -146,7 +146,7 @@ def motion_config(cfg: Config) -> motion_lib.MotionConfig | None:
                                    reference_mm=b.motion_reference_mm,
                                    init_w=None if b.motion_init_w is None else tuple(map(float, b.motion_init_w)),
                                    hold_axis=None if b.motion_hold_axis is None else tuple(map(float, b.motion_hold_axis)),
-                                   w_lr_scale=b.motion_w_lr_scale)
+                                   w_lr_scale=b.motion_w_lr_scale, w_prior=b.motion_w_prior)
 
 
 def oracle_motion(cfg: Config, truth: Truth) -> Config:
@@ -174,6 +174,8 @@ def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_m
                             motion_hold_axis=hold)
     if cfg.breathing.motion_hold_estimate and est.informative:
         b = dataclasses.replace(b, motion_w_lr_scale=0.0)
+    if not est.informative:  # no estimate to pull towards: w learns freely from 0
+        b = dataclasses.replace(b, motion_w_prior=0.0)
     return dataclasses.replace(cfg, breathing=b), est
 
 

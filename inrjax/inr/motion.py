@@ -58,6 +58,8 @@ class MotionConfig:
         fit moves only its component across it (``None``: all of ``w`` learns).
       w_lr_scale: ``w``'s learning rate relative to the residuals' (0: ``w`` held at its start,
         e.g. an image-based estimate, while the residuals still learn).
+      w_prior: weight of ``|w - init_w|^2`` (per (mm/mm)^2) in the loss: a soft pull to the
+        start (an estimate), so a long fit cannot trade ``w`` against the field (0: none).
     """
 
     residual: bool = True
@@ -70,6 +72,7 @@ class MotionConfig:
     init_w: tuple[float, float, float] | None = None
     hold_axis: tuple[float, float, float] | None = None
     w_lr_scale: float = 1.0
+    w_prior: float = 0.0
 
     def __post_init__(self):
         if not 0.0 <= self.warmup < 1.0:
@@ -81,6 +84,8 @@ class MotionConfig:
         if self.hold_axis is not None and (len(self.hold_axis) != 3
                                            or not abs(math.hypot(*self.hold_axis) - 1.0) < 1e-6):
             raise ValueError(f"motion hold_axis={self.hold_axis}: must be a unit 3-vector")
+        if not (math.isfinite(self.w_prior) and self.w_prior >= 0.0):
+            raise ValueError(f"motion w_prior={self.w_prior}: must be finite and >= 0")
         if not (math.isfinite(self.w_lr_scale) and self.w_lr_scale >= 0.0):
             raise ValueError(f"motion w_lr_scale={self.w_lr_scale}: must be finite and >= 0")
 
@@ -109,6 +114,14 @@ def regulariser(params: dict, l2: jnp.ndarray, smooth: jnp.ndarray) -> jnp.ndarr
     d = params["delta"]
     second = d[2:] - 2.0 * d[1:-1] + d[:-2]
     return l2 * jnp.mean(jnp.sum(d**2, -1)) + smooth * jnp.mean(jnp.sum(second**2, -1))
+
+
+def w_prior_penalty(params: dict, cfg: MotionConfig) -> jnp.ndarray:
+    """``cfg.w_prior * |w - init_w|^2`` (``init_w`` default zero)."""
+    if cfg.w_prior == 0.0:
+        return jnp.zeros((), jnp.float32)
+    w0 = jnp.zeros(3, jnp.float32) if cfg.init_w is None else jnp.asarray(cfg.init_w, jnp.float32)
+    return cfg.w_prior * jnp.sum((params["w"] - w0) ** 2)
 
 
 def summary(params: dict, frames: jnp.ndarray | None = None) -> dict:

@@ -262,6 +262,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
             if motion is not None:
                 loss = loss + motion_lib.regulariser(params["motion"], hyper.motion_l2, hyper.motion_smooth)
+                loss = loss + motion_lib.w_prior_penalty(params["motion"], motion)
             return loss, parts
 
         (loss, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params)

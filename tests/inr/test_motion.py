@@ -222,3 +222,25 @@ def test_hold_axis_keeps_w_along_it_and_learns_the_rest():
     assert w[1] == np.float32(-0.5) and np.abs(w[[0, 2]]).max() > 1e-3
     with pytest.raises(ValueError, match="unit 3-vector"):
         motion_lib.MotionConfig(hold_axis=(0.0, 2.0, 0.0))
+
+
+def test_w_lr_scale_zero_holds_w_while_the_residuals_learn():
+    sweep, data, _, _ = _small("pixels")
+    tc = SMALL_TRAIN["pixels"]
+    mc = motion_lib.MotionConfig(init_w=(0.1, -0.5, 0.3), w_lr_scale=0.0)
+    fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape, motion=mc)
+    st, _ = run_fit(fit, data, jax.random.PRNGKey(4), Hyper.from_config(tc, mc), progress=False)
+    np.testing.assert_array_equal(np.asarray(st.params["motion"]["w"]), np.float32([0.1, -0.5, 0.3]))
+    assert np.abs(np.asarray(st.params["motion"]["delta"])).max() > 1e-4
+    with pytest.raises(ValueError, match="w_lr_scale"):
+        motion_lib.MotionConfig(w_lr_scale=-1.0)
+
+
+def test_w_prior_penalty_by_hand_and_off_by_default():
+    p = {"w": jnp.array([0.5, -1.0, 0.5])}
+    assert float(motion_lib.w_prior_penalty(p, motion_lib.MotionConfig())) == 0.0
+    got = motion_lib.w_prior_penalty(p, motion_lib.MotionConfig(init_w=(0.0, -0.8, 0.6), w_prior=2.0))
+    assert float(got) == pytest.approx(2.0 * (0.25 + 0.04 + 0.01))
+    assert float(motion_lib.w_prior_penalty(p, motion_lib.MotionConfig(w_prior=1.0))) == pytest.approx(1.5)
+    with pytest.raises(ValueError, match="w_prior"):
+        motion_lib.MotionConfig(w_prior=float("inf"))
