@@ -24,6 +24,9 @@ ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window",
 MOTION_EXTRA = {
     "motion_vs_gating_heldout": "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
                                 "volunteer.seed=S volunteer.name=sS breathing=motion,exhale   # S = 7, 8, 11",
+    "motion_vs_gating_heldout2": "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
+                                 "volunteer.seed=S volunteer.name=sS breathing=motion,exhale "
+                                 "hydra.sweep.dir=multirun/motion_vs_gating_heldout2/sS   # S = 12, ..., 19",
     "motion_vs_gating_long": "python -m inrjax -m experiment=motion_vs_gating sim.n_frames=800 "
                              "hydra.sweep.dir=multirun/motion_vs_gating_long/final",
 }
