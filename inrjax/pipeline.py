@@ -162,10 +162,15 @@ def oracle_motion(cfg: Config, truth: Truth) -> Config:
 def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_mask: np.ndarray):
     """``(cfg, estimate)``: the motion model's starting ``w`` (along the sweep axis and along AP)
     estimated from the images (:mod:`inrjax.breathing.along_vessel`), set as ``motion_init_w``
-    where informative."""
+    where informative; ``(cfg, None)`` with a warning where the sweep cannot give an estimate
+    (too few aorta masks, no breathing), and ``w`` then starts at 0."""
     from inrjax.breathing.along_vessel import estimate_along_vessel
 
-    est = estimate_along_vessel(sweep.frames, sweep.labels, sweep.W_T_I, breath_mm, train_mask)
+    try:
+        est = estimate_along_vessel(sweep.frames, sweep.labels, sweep.W_T_I, breath_mm, train_mask)
+    except ValueError as e:  # an aid to the fit, not a requirement (e.g. a PLUS sweep without labels)
+        log.warning("breathing shift from the images not estimated (%s): w starts at 0", e)
+        return cfg, None
     log.info("breathing shift from the images: c = %+.2f mm/mm along %s, ap = %.2f, gain %.3f (%s)", est.c,
              np.round(est.axis, 2).tolist(), est.ap, est.gain,
              "used" if est.informative else "not informative: w starts at 0")

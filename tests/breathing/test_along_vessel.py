@@ -102,3 +102,19 @@ def test_pipeline_starts_the_motion_model_from_an_informative_estimate_only():
             assert pipeline.motion_config(got).init_w == pytest.approx((0.0, est.c, est.ap), abs=1e-3)
         else:
             assert got.breathing.motion_init_w is None
+
+
+def test_pipeline_starts_from_zero_where_no_estimate_can_be_made(caplog):
+    """No aorta masks (a PLUS sweep has no labels): a warning, and the config unchanged."""
+    from types import SimpleNamespace
+
+    from inrjax import pipeline
+    from inrjax.config import Config
+
+    cfg = Config()
+    cfg.breathing.mode, cfg.breathing.motion_along_vessel = "motion", True
+    frames, labels, W_T_I, s = _sweep(-0.8, n=40)
+    sweep = SimpleNamespace(frames=frames, labels=np.zeros_like(labels), W_T_I=W_T_I)
+    with caplog.at_level("WARNING"):
+        got, est = pipeline.start_along_vessel(cfg, sweep, s, np.ones(len(s), bool))
+    assert est is None and got is cfg and "aorta mask" in caplog.text
