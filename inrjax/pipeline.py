@@ -170,18 +170,21 @@ def start_along_vessel(cfg: Config, sweep: Sweep, breath_mm: np.ndarray, train_m
         est = estimate_along_vessel(sweep.frames, sweep.labels, sweep.W_T_I, breath_mm, train_mask)
     except ValueError as e:  # an aid to the fit, not a requirement (e.g. a PLUS sweep without labels)
         log.warning("breathing shift from the images not estimated (%s): w starts at 0", e)
-        return cfg, None
-    log.info("breathing shift from the images: c = %+.2f mm/mm along %s, ap = %.2f, gain %.3f (%s)", est.c,
-             np.round(est.axis, 2).tolist(), est.ap, est.gain,
-             "used" if est.informative else "not informative: w starts at 0")
-    hold = [float(x) for x in est.axis] if cfg.breathing.motion_hold_along_vessel else None
-    b = dataclasses.replace(cfg.breathing, motion_init_w=[float(x) for x in est.w] if est.informative else None,
-                            motion_hold_axis=hold)
-    if cfg.breathing.motion_hold_estimate and est.informative:
-        b = dataclasses.replace(b, motion_w_lr_scale=0.0)
-    if not est.informative:  # no estimate to pull towards: w learns freely from 0
+        est = None
+    else:
+        log.info("breathing shift from the images: c = %+.2f mm/mm along %s, ap = %.2f, gain %.3f (%s)", est.c,
+                 np.round(est.axis, 2).tolist(), est.ap, est.gain,
+                 "used" if est.informative else "not informative: w starts at 0")
+    b = cfg.breathing
+    if est is not None and b.motion_hold_along_vessel:
+        b = dataclasses.replace(b, motion_hold_axis=[float(x) for x in est.axis])
+    if est is not None and est.informative:
+        b = dataclasses.replace(b, motion_init_w=[float(x) for x in est.w])
+        if b.motion_hold_estimate:
+            b = dataclasses.replace(b, motion_w_lr_scale=0.0)
+    else:  # no estimate to pull towards: w learns freely from 0
         b = dataclasses.replace(b, motion_w_prior=0.0)
-    return dataclasses.replace(cfg, breathing=b), est
+    return (cfg if b == cfg.breathing else dataclasses.replace(cfg, breathing=b)), est
 
 
 def breathing_state(cfg: Config, sweep: Sweep) -> np.ndarray | None:

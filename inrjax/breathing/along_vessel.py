@@ -86,9 +86,9 @@ def rest_depth_bands(frames: np.ndarray, W_T_I: np.ndarray, shift_mm: np.ndarray
                      columns: int = 4, depth_range: tuple[float, float] = (0.3, 0.9)) -> np.ndarray:
     """``[N, bands * columns]`` mean intensity of each frame over bands of rest depth.
 
-    Row ``v`` of frame ``i`` lies at depth ``t_i(v) = (o_i + v V_i) . e - shift_i`` along the
+    Row ``v`` of frame ``i`` lies at rest depth ``t_i(v) = (o_i + v V_i - d_i) . e`` along the
     frames' mean image-down direction ``e`` (``o_i``, ``V_i``: origin and row step of
-    ``W_T_I[i]``; ``shift_i``: how far the anatomy moved along ``e``, mm). The bands split the
+    ``W_T_I[i]``; ``d_i``: the anatomy's displacement in that frame, mm). The bands split the
     depth range every frame covers between fractions ``depth_range`` of its height; the
     columns split the central half of the width. Fractional rows are handled exactly
     (linear interpolation of cumulative row sums).
@@ -96,7 +96,7 @@ def rest_depth_bands(frames: np.ndarray, W_T_I: np.ndarray, shift_mm: np.ndarray
     Args:
       frames: ``[N, H, W]`` intensities.
       W_T_I: ``[N, 4, 4]`` pixel -> world mm.
-      shift_mm: ``[N]`` anatomy displacement along ``e``, mm.
+      shift_mm: ``[N, 3]`` anatomy displacement (world mm) in each frame.
     Raises:
       ValueError: the frames' depth windows do not overlap.
     """
@@ -104,12 +104,13 @@ def rest_depth_bands(frames: np.ndarray, W_T_I: np.ndarray, shift_mm: np.ndarray
     e = W_T_I[:, :3, 1].mean(0)
     e = e / np.linalg.norm(e)
     step = W_T_I[:, :3, 1] @ e  # [N] mm per row along e
-    t0 = W_T_I[:, :3, 3] @ e - shift_mm  # [N] rest depth of row 0 (pixel centre)
+    shift_e = np.asarray(shift_mm, np.float64) @ e  # [N] along e
+    t0 = W_T_I[:, :3, 3] @ e - shift_e  # [N] rest depth of row 0 (pixel centre)
     top = (t0 + step * depth_range[0] * h).max()
     bottom = (t0 + step * depth_range[1] * h).min()
     if not bottom > top:
         raise ValueError(f"rest_depth_bands: the frames share no depth window between fractions {depth_range} "
-                         f"of their height (anatomy shifts up to {np.ptp(shift_mm):.1f} mm)")
+                         f"of their height (anatomy shifts up to {np.ptp(shift_e):.1f} mm)")
     edges = np.linspace(top, bottom, bands + 1)
     c0, c1 = w // 4, w // 4 + (w // 2) // columns * columns
     col_means = frames[:, :, c0:c1].reshape(n, h, columns, -1).mean(3)  # [N, H, columns]
@@ -183,11 +184,9 @@ def estimate_along_vessel(frames: np.ndarray, labels: np.ndarray, W_T_I: np.ndar
     if not (hi > lo and source.any() and target.any()):
         raise ValueError(f"estimate_along_vessel: the breathing state does not vary (s from {su.min():.2f} "
                          f"to {su.max():.2f} mm): no inhale frames to compare with exhale ones")
-    down = W_T_I[use, :3, 1].mean(0)
-    down = down / np.linalg.norm(down)
     feats = []
-    for a in ap_grid:  # the anatomy moves by a s along ap_dir; along the image's down direction:
-        f = rest_depth_bands(frames[use], W_T_I[use], a * su * float(ap_dir @ down))
+    for a in ap_grid:  # the anatomy moves by a s along ap_dir
+        f = rest_depth_bands(frames[use], W_T_I[use], a * su[:, None] * ap_dir)
         feats.append((f - f.mean(0)) / np.maximum(f.std(0), 1e-9))
     feats = np.concatenate(feats, 1)  # [n, A * F]
     per = [_exhale_to_inhale_residual(y - c * su, feats, target, source, bandwidth_mm) for c in grid]

@@ -8,7 +8,6 @@ component, with a report of whether it is watertight.
 from __future__ import annotations
 
 import numpy as np
-
 import trimesh
 
 from inrjax.mesh import boundary as boundary_lib

@@ -62,9 +62,9 @@ def test_rest_depth_bands_follow_the_shift_exactly():
     W_T_I = np.tile(np.eye(4), (2, 1, 1))
     W_T_I[:, :3, 1] = [0.0, 0.0, -1.0]
     shifted = np.repeat((np.sin((v + 2.5) / 3.0) + (v + 2.5) / 40.0)[:, None], 16, 1)  # anatomy 2.5 mm shallower
-    f = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.array([0.0, -2.5]), bands=4, columns=2)
+    f = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.array([[0.0, 0, 0], [0, 0, 2.5]]), bands=4, columns=2)
     np.testing.assert_allclose(f[1], f[0], atol=0.02)  # linear interpolation of a smooth profile
-    f_wrong = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.zeros(2), bands=4, columns=2)
+    f_wrong = rest_depth_bands(np.stack([frame, shifted]), W_T_I, np.zeros((2, 3)), bands=4, columns=2)
     assert np.abs(f_wrong[1] - f_wrong[0]).max() > 0.1
 
 
