@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# XLA flags that might remove what bounds two GPU loops, each against XLA's defaults in one call:
+#   source bench/device_env.sh .whl_gpu && bash bench/gpu_xla_flags.sh
+# 1. Rollout (issue 4): MJX's Newton solver and its line search are lax.while_loops; on the GPU
+#    each iteration's predicate goes to the host. "graphs" captures while loops and conditionals
+#    in CUDA graphs (command buffers) so the predicate stays on the device.
+# 2. Fit step (issue 8): the SIREN's sine is a separate fusion after each cuBLAS gemm (its
+#    activations go through HBM). "triton_any" lets XLA emit any gemm as a Triton fusion, which
+#    can take the bias + sine epilogue into the gemm kernel.
+set -u
+OUT=${OUT:-/tmp/gpu_xla_flags}; mkdir -p "$OUT"
+cd "$(dirname "$0")/.."
+export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
+GRAPHS="--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL --xla_gpu_graph_min_graph_size=1"
+TRITON="--xla_gpu_triton_gemm_any=true"
+sim() { local name=$1 flags=$2; local t0=$SECONDS
+  XLA_FLAGS="$flags" timeout -k 5 "${LIM_SIM:-100}" python bench/sim_throughput.py --frames "${FRAMES:-100}" \
+    --px 128 --volunteers 1 8 > "$OUT/sim_$name.log" 2>&1
+  echo "sim_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
+  grep '^{' "$OUT/sim_$name.log" | sed "s/^/sim_$name /" | tee -a "$OUT/summary.txt"; }
+fit() { local name=$1 flags=$2; local t0=$SECONDS
+  XLA_FLAGS="$flags" timeout -k 5 "${LIM_FIT:-90}" python bench/fit_throughput.py --batches "" --repeats 2 \
+    --precisions tensorfloat32,model_bf16 --acc-steps 0 --matmul-n 4096 --copy-mb 256 \
+    --json "$OUT/fit_$name.json" > "$OUT/fit_$name.log" 2>&1
+  echo "fit_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
+  grep -i -E "slice|precision" "$OUT/fit_$name.log" | grep -v -i warp | sed "s/^/fit_$name /" | tee -a "$OUT/summary.txt"; }
+sim default ""
+sim graphs "$GRAPHS"
+fit default ""
+fit triton_any "$TRITON"
