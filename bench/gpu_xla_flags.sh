@@ -23,7 +23,7 @@ fit() { local name=$1 flags=$2; local t0=$SECONDS
     --precisions tensorfloat32,model_bf16 --acc-steps 0 --matmul-n 4096 --copy-mb 256 \
     --json "$OUT/fit_$name.json" > "$OUT/fit_$name.log" 2>&1
   echo "fit_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
-  grep -i -E "slice|precision" "$OUT/fit_$name.log" | grep -v -i warp | sed "s/^/fit_$name /" | tee -a "$OUT/summary.txt"; }
+  grep -i -E "slice|precision|ceilings" "$OUT/fit_$name.log" | grep -v -i warp | sed "s/^/fit_$name /" | tee -a "$OUT/summary.txt"; }
 sim default ""
 sim graphs "$GRAPHS"
 fit default ""

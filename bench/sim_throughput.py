@@ -1,9 +1,20 @@
 """Simulated seconds per wall second of the closed robotic-ultrasound loop (issue 4).
 
-    python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 [8 32]
+    python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 [8 32] [--host-loop auto|on|off]
 
-One volunteer on CPU; several volunteers are ``jit(vmap(rollout))`` over random
-volunteers (the GPU case). Prints compile time, run time and sim-s / wall-s.
+Two paths, as :func:`sim.rollout.rollout_sweep` runs them:
+
+* ``one_program`` (``--host-loop off``): ``jit(vmap(rollout))``, the whole loop (a
+  ``lax.scan`` of frames around the ``lax.scan`` of physics substeps) one program over
+  random volunteers (the GPU case).
+* ``host_loop`` (``--host-loop on``): :func:`sim.rollout.run_host_loop`'s loop, one
+  compiled frame step (substeps a ``lax.scan``) called ``frames`` times from Python; several
+  volunteers are ``vmap``-ed inside the frame step. On XLA:CPU this is ~30x faster per
+  physics step than the one-program path, and it is what the pipeline runs on CPU.
+
+``--host-loop auto`` (default) picks ``host_loop`` on the CPU backend, else ``one_program``.
+Prints one JSON line per volunteer count: the path, compile time (host loop: the init and
+frame steps, compiled ahead of the run), run time and sim-s / wall-s.
 Target: a 60 s free-breathing sweep in < 60 s on the CPU, 8 volunteers in < 10 s on an H100.
 """
 
@@ -22,12 +33,53 @@ from sim import rollout as ro
 from sim import ultrasound as us
 
 
+def _one_program(rollout, keys, vols, breaths):
+    """``(compile_s, wall_s)`` of ``jit(vmap(rollout))``."""
+    f = jax.jit(jax.vmap(rollout))
+    t = time.perf_counter()
+    c = f.lower(keys, vols, breaths).compile()
+    t_compile = time.perf_counter() - t
+    t = time.perf_counter()
+    jax.block_until_ready(c(keys, vols, breaths).t_s)
+    return t_compile, time.perf_counter() - t
+
+
+def _host_loop(rollout, keys, vols, breaths):
+    """``(compile_s, wall_s)`` of :func:`sim.rollout.run_host_loop`'s loop: init and frame
+    steps compiled ahead (timed as compile), then one frame-step call per frame and the
+    logs stacked (timed as the run). One volunteer runs the unbatched steps, as the
+    pipeline does; several are ``vmap``-ed inside each step."""
+    init, frame = rollout.init, rollout.frame
+    if keys.shape[0] == 1:
+        keys, vols, breaths = jax.tree_util.tree_map(lambda x: x[0], (keys, vols, breaths))
+    else:
+        init, frame = jax.vmap(init), jax.vmap(frame)
+    t = time.perf_counter()
+    init_c = jax.jit(init).lower(keys, vols, breaths).compile()
+    carry, frame_keys, axes = init_c(keys, vols, breaths)
+    frame_keys = frame_keys if keys.ndim == 1 else jnp.swapaxes(frame_keys, 0, 1)  # [frames, (V,) 2]
+    frame_c = jax.jit(frame).lower(vols, breaths, axes, carry, frame_keys[0]).compile()
+    jax.block_until_ready(carry)
+    t_compile = time.perf_counter() - t
+    t = time.perf_counter()
+    logs = []
+    for k in frame_keys:
+        carry, log = frame_c(vols, breaths, axes, carry, k)
+        logs.append(log)
+    logs = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *logs)
+    jax.block_until_ready(logs.t_s)
+    return t_compile, time.perf_counter() - t
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=600)
     ap.add_argument("--px", type=int, default=128)
     ap.add_argument("--volunteers", type=int, nargs="+", default=[1])
+    ap.add_argument("--host-loop", choices=("auto", "on", "off"), default="auto",
+                    help="frame loop on the host (sim.rollout.run_host_loop); auto: on for the CPU backend")
     a = ap.parse_args()
+    host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
     cfg = ro.RolloutConfig(
         n_frames=a.frames,
         ultrasound=us.UltrasoundConfig(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px),
@@ -40,15 +92,10 @@ def main() -> None:
         keys = jax.random.split(jax.random.PRNGKey(0), nv)
         vols = jax.vmap(lambda k: ph.sample_volunteer(jax.random.fold_in(k, 0), preset.anatomy))(keys)
         breaths = jax.vmap(lambda k: br.sample_breathing(jax.random.fold_in(k, 1), preset.breathing))(keys)
-        f = jax.jit(jax.vmap(rollout))
-        t = time.perf_counter()
-        c = f.lower(keys, vols, breaths).compile()
-        t_compile = time.perf_counter() - t
-        t = time.perf_counter()
-        jax.block_until_ready(c(keys, vols, breaths).t_s)
-        wall = time.perf_counter() - t
+        t_compile, wall = (_host_loop if host_loop else _one_program)(rollout, keys, vols, breaths)
         sim_s = a.frames / cfg.frame_rate_hz
         results.append(dict(volunteers=nv, frames=a.frames, px=a.px, device=str(jax.devices()[0]),
+                            path="host_loop" if host_loop else "one_program",
                             compile_s=round(t_compile, 1), wall_s=round(wall, 2),
                             sim_s_per_wall_s=round(nv * sim_s / wall, 2)))
         print(json.dumps(results[-1]), flush=True)
