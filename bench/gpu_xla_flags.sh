@@ -3,7 +3,8 @@
 #   source bench/device_env.sh .whl_gpu && bash bench/gpu_xla_flags.sh
 # 1. Rollout (issue 4): MJX's Newton solver and its line search are lax.while_loops; on the GPU
 #    each iteration's predicate goes to the host. "graphs" captures while loops and conditionals
-#    in CUDA graphs (command buffers) so the predicate stays on the device.
+#    in CUDA graphs (command buffers) so the predicate stays on the device; "hostloop" runs the
+#    frame loop from Python (sim.rollout.run_host_loop), as the pipeline does on the CPU.
 # 2. Fit step (issue 8): the SIREN's sine is a separate fusion after each cuBLAS gemm (its
 #    activations go through HBM). "triton_any" lets XLA emit any gemm as a Triton fusion, which
 #    can take the bias + sine epilogue into the gemm kernel.
@@ -13,9 +14,9 @@ cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
 GRAPHS="--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL --xla_gpu_graph_min_graph_size=1"
 TRITON="--xla_gpu_triton_gemm_any=true"
-sim() { local name=$1 flags=$2; local t0=$SECONDS
+sim() { local name=$1 flags=$2; shift 2; local t0=$SECONDS
   XLA_FLAGS="$flags" timeout -k 5 "${LIM_SIM:-100}" python bench/sim_throughput.py --frames "${FRAMES:-100}" \
-    --px 128 --volunteers 1 8 > "$OUT/sim_$name.log" 2>&1
+    --px 128 --volunteers 1 8 "$@" > "$OUT/sim_$name.log" 2>&1
   echo "sim_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
   grep '^{' "$OUT/sim_$name.log" | sed "s/^/sim_$name /" | tee -a "$OUT/summary.txt"; }
 fit() { local name=$1 flags=$2; local t0=$SECONDS
@@ -26,5 +27,6 @@ fit() { local name=$1 flags=$2; local t0=$SECONDS
   grep -i -E "slice|precision|ceilings" "$OUT/fit_$name.log" | grep -v -i warp | sed "s/^/fit_$name /" | tee -a "$OUT/summary.txt"; }
 sim default ""
 sim graphs "$GRAPHS"
+sim hostloop "" --host-loop on
 fit default ""
 fit triton_any "$TRITON"
