@@ -9,8 +9,8 @@ Two paths, as :func:`sim.rollout.rollout_sweep` runs them:
   random volunteers (the GPU case).
 * ``host_loop`` (``--host-loop on``): :func:`sim.rollout.run_host_loop`'s loop, one
   compiled frame step (substeps a ``lax.scan``) called ``frames`` times from Python; several
-  volunteers are ``vmap``-ed inside the frame step. On XLA:CPU this is ~30x faster per
-  physics step than the one-program path, and it is what the pipeline runs on CPU.
+  volunteers are ``vmap``-ed inside the frame step. It is what the pipeline runs on CPU,
+  where it is several times faster than the one-program path (see ``run_host_loop``).
 
 ``--host-loop auto`` (default) picks ``host_loop`` on the CPU backend, else ``one_program``.
 Prints one JSON line per volunteer count: the path, compile time (host loop: the init and
