@@ -297,8 +297,14 @@ _sample_jit = jax.jit(_sample, static_argnums=2)
 
 
 def _round_cones(p, a, b, r1, r2):
-    """Exact signed distance ``[..., S]`` from points ``p [..., 3]`` to the round cones
-    (spheres ``(a, r1)``, ``(b, r2)`` and their tangent cone) of ``S`` segments ``a, b [S, 3]``."""
+    """Exact signed distance ``[S, ...]`` from points ``p [..., 3]`` to the round cones
+    (spheres ``(a, r1)``, ``(b, r2)`` and their tangent cone) of ``S`` segments ``a, b [S, 3]``.
+
+    Segments lead and the three coordinates are separate arrays (dot products written out):
+    with the points innermost XLA:CPU vectorises over points, ~5x faster than a trailing
+    axis of ``S`` segments and 3 coordinates (same formulas; the robot loop calls this twice
+    a frame).
+    """
     ba = b - a
     l2 = jnp.sum(ba * ba, -1)
     rr = r1 - r2
@@ -306,10 +312,16 @@ def _round_cones(p, a, b, r1, r2):
     # so a degenerate segment falls back to its bigger sphere instead of NaN.
     a2 = jnp.maximum(l2 - rr * rr, 1e-3 * l2)
     il2 = 1.0 / l2
-    pa = p[..., None, :] - a
-    yv = jnp.sum(pa * ba, -1)
+
+    def seg(v):  # [S] -> [S, 1, ..., 1], broadcasting against the points' shape
+        return v.reshape(v.shape + (1,) * (p.ndim - 1))
+
+    l2, rr, a2, il2, r1, r2 = map(seg, (l2, rr, a2, il2, r1, r2))
+    pa = [p[..., i] - seg(a[:, i]) for i in range(3)]
+    bas = [seg(ba[:, i]) for i in range(3)]
+    yv = pa[0] * bas[0] + pa[1] * bas[1] + pa[2] * bas[2]
     zv = yv - l2
-    x2 = jnp.sum((pa * l2[:, None] - ba * yv[..., None]) ** 2, -1)
+    x2 = sum((pa[i] * l2 - bas[i] * yv) ** 2 for i in range(3))
     y2 = yv * yv * l2
     z2 = zv * zv * l2
     kk = jnp.sign(rr) * rr * rr * x2
@@ -320,8 +332,9 @@ def _round_cones(p, a, b, r1, r2):
 
 
 def _tube_sdf(p, nodes, radius):
-    d = _round_cones(p, nodes[:-1], nodes[1:], radius[:-1], radius[1:])
-    return jnp.min(d, -1)
+    """``[...]`` signed distance from ``p [..., 3]`` to the tube through ``nodes [N, 3]``."""
+    d = _round_cones(jnp.asarray(p, jnp.float32), nodes[:-1], nodes[1:], radius[:-1], radius[1:])
+    return jnp.min(d, 0)
 
 
 def _smin(a, b, k):

@@ -19,6 +19,7 @@ With every rate and ``jitter_px`` zero the mask is exactly ``label_true``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -67,11 +68,24 @@ def _gauss1d(sigma: float) -> np.ndarray:
     return (k / k.sum()).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=None)
+def _blur_matrix(n: int, sigma_px: float) -> np.ndarray:
+    """``[n, n]`` banded matrix of the zero-padded "same" convolution with :func:`_gauss1d`."""
+    k = _gauss1d(sigma_px)
+    r = len(k) // 2
+    off = np.arange(n)[None, :] - np.arange(n)[:, None] + r  # A[i, j] = k[j - i + r]
+    return np.where((off >= 0) & (off < len(k)), k[np.clip(off, 0, len(k) - 1)], 0.0).astype(np.float32)
+
+
 def blur(x: jax.Array, sigma_px: float) -> jax.Array:
-    """Separable Gaussian blur of ``[H, W]`` (zero padding), ``sigma_px`` static."""
-    k = jnp.asarray(_gauss1d(sigma_px))
-    x = jax.scipy.signal.convolve2d(x, k[:, None], mode="same")
-    return jax.scipy.signal.convolve2d(x, k[None, :], mode="same")
+    """Separable Gaussian blur of ``[H, W]`` (zero padding), ``sigma_px`` static.
+
+    Two banded matrix products instead of ``convolve2d``: the same sums, ~30x faster on
+    XLA:CPU at 128 x 128 (``precision="highest"`` keeps them float32 on tensor cores).
+    """
+    h, w = x.shape
+    x = jnp.dot(jnp.asarray(_blur_matrix(h, sigma_px)), x, precision="highest")
+    return jnp.dot(x, jnp.asarray(_blur_matrix(w, sigma_px)).T, precision="highest")
 
 
 def approx_sdf_px(mask: jax.Array, scale_px: float) -> jax.Array:
