@@ -15,6 +15,7 @@ Two paths, as :func:`sim.rollout.rollout_sweep` runs them:
 ``--host-loop auto`` (default) picks ``host_loop`` on the CPU backend, else ``one_program``.
 Prints one JSON line per volunteer count: the path, compile time (host loop: the init and
 frame steps, compiled ahead of the run), run time and sim-s / wall-s.
+Settings: ``configs/sim/default.yaml`` (the pipeline's), images ``--px`` square.
 Target: a 60 s free-breathing sweep in < 60 s on the CPU, 8 volunteers in < 10 s on an H100.
 """
 
@@ -22,15 +23,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import pathlib
 import time
 
 import jax
 import jax.numpy as jnp
+from omegaconf import OmegaConf
 
 from sim import breathing as br
 from sim import phantom as ph
 from sim import rollout as ro
-from sim import ultrasound as us
 
 
 def _one_program(rollout, keys, vols, breaths):
@@ -80,10 +82,11 @@ def main() -> None:
                     help="frame loop on the host (sim.rollout.run_host_loop); auto: on for the CPU backend")
     a = ap.parse_args()
     host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
-    cfg = ro.RolloutConfig(
-        n_frames=a.frames,
-        ultrasound=us.UltrasoundConfig(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px),
-    )
+    # the pipeline's robot-loop settings (segmenter failure rates included), at --frames / --px
+    d = OmegaConf.to_container(OmegaConf.load(pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml"))
+    d["n_frames"] = a.frames
+    d["ultrasound"].update(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px)
+    cfg = ro.RolloutConfig.from_dict(d)
     robot = ro.rb.load_model(probe_radius_mm=cfg.ultrasound.radius_mm)
     rollout = ro.make_rollout(cfg, robot)
     preset = ph.v1()
