@@ -10,13 +10,15 @@ cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
 run() { local name=$1 lim=$2; shift 2; local t0=$SECONDS
   timeout -k 5 "$lim" python "$@" > "$OUT/$name.log" 2>&1; echo "$name rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"; }
+STAGES=${STAGES:-sim_images_8f fit_accuracy time_to_quality cohort_4096}  # a subset: STAGES="..."
+want() { [[ " $STAGES " == *" $1 "* ]]; }
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv > "$OUT/gpu.txt" 2>&1
-run sim_images_8f ${LIM_SI:-40} bench/sim_images.py --frames 8 --volunteers 8 --repeats 3
-run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --no-slice --batches 16384 --repeats 1 --chunk 20 \
+want sim_images_8f && run sim_images_8f ${LIM_SI:-40} bench/sim_images.py --frames 8 --volunteers 8 --repeats 3
+want fit_accuracy && run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --no-slice --batches 16384 --repeats 1 --chunk 20 \
   --precisions float32,tensorfloat32,model_bf16 --matmul-n 4096 --copy-mb 256 --acc-steps 2000 --acc-batch 16384 \
   --acc-frames 48 --acc-px 128 --json "$OUT/fit_accuracy.json"
-run time_to_quality ${LIM_TQ:-80} bench/time_to_quality.py --frames 300 --px 256 --presets px16k,px16k_bf16,fast16k \
+want time_to_quality && run time_to_quality ${LIM_TQ:-80} bench/time_to_quality.py --frames 300 --px 256 --presets px16k,px16k_bf16,fast16k \
   --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
-run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
+want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
-for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096; do echo "--- $f"; grep -v -i warp "$OUT/$f".* | tail -14; done
+for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done

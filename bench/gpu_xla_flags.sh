@@ -25,8 +25,11 @@ fit() { local name=$1 flags=$2; local t0=$SECONDS
     --json "$OUT/fit_$name.json" > "$OUT/fit_$name.log" 2>&1
   echo "fit_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
   grep -i -E "slice|precision|ceilings" "$OUT/fit_$name.log" | grep -v -i warp | sed "s/^/fit_$name /" | tee -a "$OUT/summary.txt"; }
-sim default ""
-sim graphs "$GRAPHS"
-sim hostloop "" --host-loop on
-fit default ""
-fit triton_any "$TRITON"
+# STAGES picks a subset, e.g. STAGES="sim_default sim_graphs"
+STAGES=${STAGES:-sim_default sim_graphs sim_hostloop fit_default fit_triton_any}
+want() { [[ " $STAGES " == *" $1 "* ]]; }
+want sim_default && sim default ""
+want sim_graphs && sim graphs "$GRAPHS"
+want sim_hostloop && sim hostloop "" --host-loop on
+want fit_default && fit default ""
+want fit_triton_any && fit triton_any "$TRITON"
