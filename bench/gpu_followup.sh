@@ -17,7 +17,7 @@ want sim_images_8f && run sim_images_8f ${LIM_SI:-40} bench/sim_images.py --fram
 want fit_accuracy && run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --no-slice --batches 16384 --repeats 1 --chunk 20 \
   --precisions float32,tensorfloat32,model_bf16 --matmul-n 4096 --copy-mb 256 --acc-steps 2000 --acc-batch 16384 \
   --acc-frames 48 --acc-px 128 --json "$OUT/fit_accuracy.json"
-want time_to_quality && run time_to_quality ${LIM_TQ:-80} bench/time_to_quality.py --frames 300 --px 256 --presets px16k,px16k_bf16,fast16k \
+want time_to_quality && run time_to_quality ${LIM_TQ:-100} bench/time_to_quality.py --frames 300 --px 256 --presets paperfan,px16k,px16k_bf16,fast16k \
   --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
