@@ -6,12 +6,12 @@
 #   python -m experiments.tables no_compensation multirun/no_compensation/<date>/<time> \
 #       --table1 multirun/table1/<date>/<time> --readme experiments/README.md
 #
-# Runtime: 1.5 min of job time for both jobs on 2 shared CPU cores with table1's cached sweeps.
-# Expected (2026-12-14, commit 2a283fd6): INR ASSD with every frame 0.90 (V1) / 0.93 mm (V2),
-#   against 0.61 / 1.03 mm exhale-gated (table1); volume change -12 % / -5 %.
+# Three fit seeds per job (seeds: 3, vmapped), as table1: tables give seed mean +- sd.
+# Runtime and expected values: experiments/README.md (the block names its commit).
 defaults:
   - override /breathing: none
 experiment: no_compensation
+seeds: 3
 hydra:
   sweeper:
     params:

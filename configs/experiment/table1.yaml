@@ -10,16 +10,19 @@
 #   python -m inrjax -m experiment=table1
 #   python -m experiments.tables table1 multirun/table1/<date>/<time> --readme experiments/README.md
 #
-# Runtime (2 shared CPU cores, fast preset): 3.8 min of job time for the 4 jobs with the sweeps
-#   cached; simulating the 4 sweeps first adds about 3 min each (2026-12-14, commit 2a283fd6).
+# Three fit seeds per job (seeds: 3, vmapped in one program): one fit's maximum diameter moves
+#   by ~0.6 mm (sd) between seeds, so the tables give seed mean +- sd.
+# Runtime (2 shared CPU cores, fast preset, seeds 3): 5.6 min of job time for the 4 jobs with
+#   the sweeps cached; simulating a sweep first adds about 1 min (2026-12-14, commit 37b6544).
 # Expected (that run; experiments/README.md has the whole table): Laplacian roughness mean,
-#   compounding -> INR, 0.367 -> 0.179 (V1 breath-hold), 0.307 -> 0.218 (V1 free),
-#   0.363 -> 0.180 (V2 breath-hold), 0.325 -> 0.175 mm (V2 free); INR ASSD 0.50-1.03 mm,
-#   Dice 0.84-0.93; INR volume change -19 % (V2 free) to +2 %.
+#   compounding -> INR, 0.367 -> 0.178 (V1 breath-hold), 0.307 -> 0.222 (V1 free),
+#   0.363 -> 0.186 (V2 breath-hold), 0.325 -> 0.194 mm (V2 free); INR ASSD 0.50-0.64 mm,
+#   Dice 0.90-0.93; INR volume change -7 % (V2 free) to +4 %.
 # The paper's schedule on the GPU: experiment=table1_paper.
 defaults:
   - override /mesh: paper
 experiment: table1
+seeds: 3
 baseline:
   mesh_method: cubes
 hydra:
