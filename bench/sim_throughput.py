@@ -64,11 +64,7 @@ def _host_loop(rollout, keys, vols, breaths):
     jax.block_until_ready(carry)
     t_compile = time.perf_counter() - t
     t = time.perf_counter()
-    logs = []
-    for k in frame_keys:
-        carry, log = frame_c(vols, breaths, axes, carry, k)
-        logs.append(log)
-    logs = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *logs)
+    logs = ro.run_frames(frame_c, vols, breaths, axes, carry, frame_keys)
     jax.block_until_ready(logs.t_s)
     return t_compile, time.perf_counter() - t
 

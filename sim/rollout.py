@@ -336,7 +336,13 @@ def run_host_loop(rollout, key: jax.Array, vol: ph.Volunteer, breath: br.Breathi
     :func:`make_rollout` path for ``vmap`` on an accelerator.
     """
     carry, keys, axes = jax.jit(rollout.init)(key, vol, breath)
-    step = jax.jit(rollout.frame)
+    return run_frames(jax.jit(rollout.frame), vol, breath, axes, carry, keys)
+
+
+def run_frames(step, vol, breath, axes, carry, keys: jax.Array) -> FrameLog:
+    """The host frame loop: ``step(vol, breath, axes, carry, key) -> (carry, log)`` (a compiled
+    :func:`make_rollout` frame step) called once per row of ``keys`` ``[n_frames, ...]``; the
+    logs stacked along a leading frame axis."""
     logs = []
     for k in keys:
         carry, log = step(vol, breath, axes, carry, k)
