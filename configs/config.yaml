@@ -1,5 +1,5 @@
 # The main job. `make run` (= `python -m inrjax`) runs this default: the robot sweeps
-# volunteer V1 (free breathing, 40 s), the exhale frames train the `fast` INR, the field is
+# volunteer V1 (free breathing, 56 s), the exhale frames train the `fast` INR, the field is
 # sampled, meshed as in the paper (per-slice hull, FPS, Poisson) and scored against the true
 # aorta beside conventional compounding (meshed by marching cubes).
 # About 3-4 min on 2 CPU cores. The analytic tube instead: data=synthetic breathing=none.
@@ -28,10 +28,12 @@ seed: 0
 cache_dir: outputs/cache   # simulated sweeps, reused by runs of the same volunteer + robot settings
 
 # The default sweep: slow enough (1.5 mm/s) that exhale clusters, one per 4 s breath, lie
-# 6 mm apart; from 20 mm below the hiatus over the aneurysm's widest part.
+# 6 mm apart; from 55 mm below the hiatus, 84 mm long, over the whole aneurysm of V1 and V2
+# (widest at 97 and 98 mm below their hiatus) with normal aorta at both ends, so that the
+# maximum diameter is measured where the vessel is widest, not where the sweep stops.
 sim:
-  n_frames: 400
-  start_offset_mm: 20.0
+  n_frames: 560
+  start_offset_mm: 55.0
   servo:
     step_mm: 0.15
 breathing:

@@ -69,8 +69,8 @@ def rescore(run_dir: Path, overrides: list[str]) -> dict:
     truth = Mesh.from_trimesh(trimesh.load(truth_path)) if truth_path.exists() else None
     truth_diameter = metrics.get("truth_max_diameter_imaged_mm")
     if truth is not None:  # measured again: the diameter measure may have changed since the run
-        truth_diameter = truth_max_diameter(truth)
-        metrics["truth_max_diameter_imaged_mm"] = truth_diameter
+        truth_diameter, at_end = truth_max_diameter(truth)
+        metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_imaged_at_end=at_end)
     new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth, truth_diameter)
     metrics.setdefault("methods_before_rescore", metrics.get("methods"))
     metrics.update(new)

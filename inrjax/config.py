@@ -155,6 +155,7 @@ class MeshConfig:
     method: str = "cubes"
     level: float = 0.5
     fps_k: int = 4000
+    fps_spacing_mm: float | None = None  # set: one FPS point per this squared (mm^2), instead of fps_k
     poisson_depth: int = 8
 
 

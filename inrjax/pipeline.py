@@ -314,7 +314,8 @@ def extract_mesh(cfg: Config, prob_xyz: np.ndarray, grid: Grid, method: str | No
     if method == "paper":
         from inrjax.mesh.poisson import reconstruct_paper  # pymeshlab: only where Poisson meshes are made
 
-        return reconstruct_paper(vol, level=cfg.mesh.level, k=cfg.mesh.fps_k, depth=cfg.mesh.poisson_depth)
+        return reconstruct_paper(vol, level=cfg.mesh.level, k=cfg.mesh.fps_k, spacing_mm=cfg.mesh.fps_spacing_mm,
+                                 depth=cfg.mesh.poisson_depth)
     raise ValueError(f"mesh.method must be 'cubes' or 'paper', got {method!r}")
 
 
@@ -346,15 +347,23 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
     return np.asarray(res.volume, np.float32).transpose(2, 1, 0)
 
 
-def truth_max_diameter(truth_mesh: Mesh) -> float | None:
-    """Maximum diameter (mm) of the imaged truth's mesh; ``None`` (logged) where it is not a tube."""
+def truth_max_diameter(truth_mesh: Mesh) -> tuple[float | None, bool]:
+    """``(diameter, at_end)``: maximum diameter (mm) of the imaged truth's mesh, ``None``
+    (logged) where it is not a tube, and whether it lies at an end of the imaged region
+    (logged: the sweep stopped or started on the aneurysm, whose widest part was not imaged)."""
     from inrjax.metrics.diameter import max_diameter
 
     try:
-        return max_diameter(truth_mesh)["max_diameter_mm"]
+        md = max_diameter(truth_mesh)
     except ValueError as e:
         log.warning("truth diameter: %s", e)
-        return None
+        return None, False
+    if md["at_end"]:
+        log.warning("truth diameter: the imaged maximum (%.1f mm) lies at an end of the imaged region; the "
+                    "widest part of the aneurysm may lie outside the sweep, and every method's diameter there "
+                    "depends on where its mesh is cut (start the sweep earlier or run it longer)",
+                    md["max_diameter_mm"])
+    return md["max_diameter_mm"], md["at_end"]
 
 
 def score(cfg: Config, mesh: Mesh, truth_mesh: Mesh | None, truth_diameter_mm: float | None) -> dict[str, Any]:
@@ -569,8 +578,9 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     if truth_prob is not None:
         truth_mesh, _ = extract_mesh(cfg, truth_prob, grid, method="cubes")
         write_mesh(out / "truth_mesh", truth_mesh)
-        truth_diameter = truth_max_diameter(truth_mesh)
-        metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_mm=truth.max_diameter_mm)
+        truth_diameter, at_end = truth_max_diameter(truth_mesh)
+        metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_imaged_at_end=at_end,
+                       truth_max_diameter_mm=truth.max_diameter_mm)
     compounded = None
     if cfg.baseline.enabled:
         compounded = compounded_probability(cfg, sweep.replace(W_T_I=ref_W_T_I), labels, train_mask, grid)

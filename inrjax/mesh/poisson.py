@@ -53,10 +53,28 @@ def screened_poisson(
     return finish_mesh(tm)
 
 
+def fps_count_for_spacing(b: boundary_lib.SliceBoundary, spacing_mm: float) -> int:
+    """Farthest-point count giving one point per ``spacing_mm^2`` of the vessel's surface.
+
+    The surface is estimated from the slices' hulls: sum over slices of the equivalent
+    circle's perimeter ``2 pi r`` times the slice pitch (the median step between slices).
+    A fixed count (the paper's 4000) spreads thinner over a longer or wider vessel, and the
+    Poisson mesh, whose vertices follow the points' density, coarsens with it; the raw
+    Laplacian roughness grows with edge length squared.
+    """
+    if not spacing_mm > 0:
+        raise ValueError(f"mesh.fps_spacing_mm: must be > 0 mm, got {spacing_mm}")
+    ok = b.radii_mm > 0
+    coord = np.sort(b.centroids_mm[ok, b.sweep_axis])
+    pitch = float(np.median(np.diff(coord))) if len(coord) > 1 else 1.0
+    area = float(np.sum(2.0 * np.pi * b.radii_mm[ok]) * pitch)
+    return int(np.ceil(area / spacing_mm**2))
+
+
 def reconstruct_points(
     points: np.ndarray, slice_ids: np.ndarray, sweep_axis: int, *, k: int = 4000,
-    resample_mm: float | None = 0.5, normal_k: int = 12, depth: int = 8, pointweight: float = 4.0,
-    clip_to_slices: bool = True,
+    spacing_mm: float | None = None, resample_mm: float | None = 0.5, normal_k: int = 12,
+    depth: int = 8, pointweight: float = 4.0, clip_to_slices: bool = True,
 ) -> tuple[Mesh, dict]:
     """The paper's chain from a label point cloud with slice ids.
 
@@ -64,6 +82,8 @@ def reconstruct_points(
       points: ``[N, 3]`` label points in world mm. slice_ids: ``[N]`` int slice of each.
       sweep_axis: world axis the slices are taken across.
       k: farthest-point count (all boundary points if fewer).
+      spacing_mm: if given, replaces ``k`` by :func:`fps_count_for_spacing` (a point density
+        instead of a count, so that meshes of vessels of different size have alike edges).
       resample_mm: perimeter spacing of the hull polygons (None: hull vertices only).
       normal_k, depth, pointweight: see :func:`outward_normals`, :func:`screened_poisson`.
       clip_to_slices: cut the surface at the first and last slice (:func:`clip_to_slab`).
@@ -71,7 +91,9 @@ def reconstruct_points(
       ``(mesh, info)``; info adds ``n_boundary_points`` and ``n_fps_points``.
     """
     b = boundary_lib.hull_boundary(points, slice_ids, sweep_axis, resample_mm)
-    kk = min(k, len(b.points))
+    if spacing_mm is not None:
+        k = fps_count_for_spacing(b, spacing_mm)
+    kk = max(1, min(k, len(b.points)))
     idx = fps_numpy(b.points, kk)
     p, s = b.points[idx], b.slice_ids[idx]
     n = outward_normals(p, s, b, k=normal_k)

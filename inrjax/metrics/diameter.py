@@ -215,7 +215,10 @@ def max_diameter(mesh: Mesh, *, step_mm: float = 1.0, end_margin_mm: float | Non
       **kwargs: passed to :func:`centreline`.
     Returns:
       ``max_diameter_mm``, ``location_mm [3]`` (centreline point of the maximum), ``s_mm [C]``,
-      ``diameters_mm [C]`` (the profile; NaN inside the end margins), ``centreline [C, 3]``.
+      ``diameters_mm [C]`` (the profile; NaN inside the end margins), ``centreline [C, 3]``,
+      ``at_end`` (bool: the maximum lies within one of its radii of the centreline's ends, so
+      the widest part may lie beyond the mesh, e.g. a sweep that stopped on the aneurysm's
+      shoulder; the value is then a lower bound and sensitive to where the mesh is cut).
     """
     cl = centreline(mesh, step_mm=step_mm, **kwargs)
     d = np.array([x["diameter_mm"] for x in cl["sections"]])
@@ -226,17 +229,20 @@ def max_diameter(mesh: Mesh, *, step_mm: float = 1.0, end_margin_mm: float | Non
         raise ValueError(f"mesh: centreline of {s[-1]:.3g} mm is shorter than twice the end margin {margin:.3g} mm")
     prof = np.where(inner, d, np.nan)
     i = int(np.nanargmax(prof))
+    at_end = bool(min(s[i], s[-1] - s[i]) < 0.5 * prof[i])
     return {
         "max_diameter_mm": float(prof[i]), "location_mm": cl["points"][i], "s_mm": s,
-        "diameters_mm": prof, "centreline": cl["points"],
+        "diameters_mm": prof, "centreline": cl["points"], "at_end": at_end,
     }
 
 
 def diameter_error(mesh: Mesh, true_max_diameter_mm: float, **kwargs) -> dict[str, float]:
     """Maximum-diameter error of ``mesh`` against the truth (mm), for ``metrics.json``."""
-    got = max_diameter(mesh, **kwargs)["max_diameter_mm"]
+    md = max_diameter(mesh, **kwargs)
+    got = md["max_diameter_mm"]
     return {
-        "max_diameter_mm": got, "true_max_diameter_mm": float(true_max_diameter_mm),
+        "max_diameter_mm": got, "max_diameter_at_end": md["at_end"],
+        "true_max_diameter_mm": float(true_max_diameter_mm),
         "diameter_error_mm": got - float(true_max_diameter_mm),
         "abs_diameter_error_mm": abs(got - float(true_max_diameter_mm)),
     }

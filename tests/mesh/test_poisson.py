@@ -57,3 +57,24 @@ def test_open_tube_is_cut_at_the_first_and_last_slice():
     np.testing.assert_allclose(info["volume_mm3"], np.pi * R**2 * (ys[-1] - ys[0]), rtol=0.03)
     unclipped, _ = reconstruct_points(*contour_points(vol), sweep_axis=1, clip_to_slices=False, **KW)
     assert np.asarray(unclipped.vertices)[:, 1].max() > ys[-1] + 1.0  # what the cut removes
+
+
+def test_fps_spacing_sets_one_point_per_area():
+    """``spacing_mm``: the FPS count is the open tube's lateral area over spacing^2, and the
+    mesh's edges follow the point spacing (a coarser spacing, longer edges)."""
+    from inrjax.mesh.boundary import hull_boundary
+    from inrjax.mesh.poisson import fps_count_for_spacing
+    from inrjax.metrics.roughness import mean_edge_length
+    from tests.mesh.conftest import volume_from_sdf
+
+    R = 7.0
+    vol = volume_from_sdf(lambda p: np.linalg.norm(p[..., [0, 2]], axis=-1) - R, [R + 3, 15.0, R + 3])
+    pts, ids = contour_points(vol)
+    b = hull_boundary(pts, ids, 1, 0.5)
+    n_slices = len(np.unique(ids))
+    lateral = 2 * np.pi * R * n_slices * vol.spacing_mm[1]  # each slice stands for one pitch
+    np.testing.assert_allclose(fps_count_for_spacing(b, 1.5), lateral / 1.5**2, rtol=0.03)
+    fine, info_f = reconstruct_points(pts, ids, 1, spacing_mm=1.0, depth=7)
+    coarse, info_c = reconstruct_points(pts, ids, 1, spacing_mm=2.0, depth=7)
+    np.testing.assert_allclose(info_f["n_fps_points"] / info_c["n_fps_points"], 4.0, rtol=0.02)
+    assert mean_edge_length(coarse) > 1.3 * mean_edge_length(fine)

@@ -13,6 +13,7 @@ def test_straight_bulged_tube(straight_bulged_tube):
     assert abs(r["max_diameter_mm"] - truth) < 0.5
     np.testing.assert_allclose(r["location_mm"], [0.0, 60.0, -45.0], atol=1.0)  # the bulge centre
     np.testing.assert_allclose(np.nanmin(r["diameters_mm"]), 20.0, atol=0.1)  # the normal aorta
+    assert not r["at_end"]
 
 
 def test_curved_bulged_tube_uses_orthogonal_planes(curved_bulged_tube):
@@ -50,6 +51,23 @@ def test_diameter_of_marching_cubes_reconstruction():
     vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
     mesh, _ = marching_cubes(vol)
     assert diameter_error(mesh, 18.0)["abs_diameter_error_mm"] < 0.5
+
+
+def test_sweep_stopped_on_the_shoulder_is_flagged():
+    # A bulge of max diameter 18 mm centred 25 mm beyond the cut at y = 50, rising over the
+    # mesh's second half: its widest section lies at the cut end (2 (6 + 3 exp(-0.5 (25/20)^2))
+    # = 14.75 mm at the cut; less inside the end margin), a lower bound of the true 18 mm.
+    sp = 0.5
+    x = np.arange(-12, 12 + sp, sp)
+    y = np.arange(0, 50 + sp, sp)
+    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
+    sd = np.hypot(X, Z) - (6.0 + 3.0 * np.exp(-0.5 * ((Y - 75.0) / 20.0) ** 2))
+    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
+    mesh, _ = marching_cubes(vol)
+    r = max_diameter(mesh)
+    assert r["at_end"]
+    assert 12.5 < r["max_diameter_mm"] < 14.8
+    assert diameter_error(mesh, 18.0)["max_diameter_at_end"]
 
 
 def test_eccentric_aneurysm_at_a_cut_end():
