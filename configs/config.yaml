@@ -2,7 +2,7 @@
 # volunteer V1 (free breathing, 56 s), the exhale frames train the `fast` INR, the field is
 # sampled, meshed as in the paper (per-slice hull, FPS, Poisson) and scored against the true
 # aorta beside conventional compounding (meshed by marching cubes).
-# About 3-4 min on 2 CPU cores. The analytic tube instead: data=synthetic breathing=none.
+# About 1.5 min on 2 CPU cores (43 s with the sweep cached). The analytic tube instead: data=synthetic breathing=none.
 defaults:
   - base_config
   - data: sim

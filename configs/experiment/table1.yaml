@@ -12,12 +12,14 @@
 #
 # Three fit seeds per job (seeds: 3, vmapped in one program): one fit's maximum diameter moves
 #   by ~0.6 mm (sd) between seeds, so the tables give seed mean +- sd.
-# Runtime (2 shared CPU cores, fast preset, seeds 3): 5.6 min of job time for the 4 jobs with
-#   the sweeps cached; simulating a sweep first adds about 1 min (2026-12-14, commit 37b6544).
+# Runtime (2 shared CPU cores, fast preset, seeds 3): 7.4 min of job time for the 4 jobs with
+#   the sweeps cached; simulating them first adds about 4 min (2026-12-14, commit b47a383).
+# Sweeps: 84 mm over the whole aneurysm (configs/config.yaml; breath-hold 140 s).
 # Expected (that run; experiments/README.md has the whole table): Laplacian roughness mean,
-#   compounding -> INR, 0.367 -> 0.178 (V1 breath-hold), 0.307 -> 0.222 (V1 free),
-#   0.363 -> 0.186 (V2 breath-hold), 0.325 -> 0.194 mm (V2 free); INR ASSD 0.50-0.64 mm,
-#   Dice 0.90-0.93; INR volume change -7 % (V2 free) to +4 %.
+#   compounding -> INR, 0.358 -> 0.307 (V1 breath-hold), 0.324 -> 0.292 (V1 free),
+#   0.358 -> 0.327 (V2 breath-hold), 0.332 -> 0.281 mm (V2 free); INR ASSD 0.42-0.62 mm (compounding
+#   0.41-0.55), Dice 0.95-0.98, volume change -0.4 to +2.4 %; maximum diameter +1.9 to +3.3 mm
+#   over the truth (compounding +1.1 to +4.5).
 # The paper's schedule on the GPU: experiment=table1_paper.
 defaults:
   - override /mesh: paper
