@@ -3,16 +3,19 @@
 # of issues 3/4. Meshes here are marching cubes (no pymeshlab wheel on the GPU machine); the
 # paper meshing is redone on the CPU from the returned fields:
 #   python -m experiments.rescore <dir> -- mesh.method=paper baseline.mesh_method=cubes
-#   VOLS=v1 bash bench/gpu_table1.sh       (OUT set by the device tool)
+#   VOLS=v1 SCANS=free bash bench/gpu_table1.sh       (OUT set by the device tool)
+# One cell per call since the sweeps cover the whole aneurysm (session 7): the paper schedule
+# is 1000 epochs over 117-125 (free) or 189-206 (breath-hold) training slices, at ~2.1 ms a slice
+# step (tf32, in-fan pixels, H100: bench/NOTES.md) ~4-7 min of fit, plus the sweep's simulation.
 set -u
-OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; T1_LIMIT=${T1_LIMIT:-420}
+OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
 # NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv | tee "$OUT/gpu.txt"
 t0=$SECONDS
-timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" mesh=cubes \
+timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" "scan=$SCANS" mesh=cubes \
   baseline.mesh_method=cubes progress=false checkpoint=false sampling.write_nifti=false sampling.write_mha=false \
   data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
 echo "$NAME rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
