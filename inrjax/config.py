@@ -158,6 +158,13 @@ class MeshConfig:
     fps_spacing_mm: float | None = None  # set: one FPS point per this squared (mm^2), instead of fps_k
     poisson_depth: int = 8
 
+    def __post_init__(self):
+        # Checked here, not at meshing time: a bad value would otherwise surface only after the fit.
+        if self.fps_spacing_mm is not None and not self.fps_spacing_mm > 0:
+            raise ValueError(f"mesh.fps_spacing_mm: must be > 0 mm or null, got {self.fps_spacing_mm}")
+        if not self.fps_k >= 1:
+            raise ValueError(f"mesh.fps_k: must be >= 1, got {self.fps_k}")
+
 
 @dataclass
 class BaselineConfig:

@@ -45,6 +45,14 @@ def test_default_config_is_typed():
             compose(config_name="config", overrides=["train.not_a_field=1"])
 
 
+@pytest.mark.parametrize("override", ["mesh.fps_spacing_mm=0", "mesh.fps_spacing_mm=-1.0", "mesh.fps_k=0"])
+def test_bad_mesh_density_is_refused_before_the_run(override):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[override])
+    with pytest.raises(ValueError, match=override.split("=")[0]):
+        config_lib.to_typed(cfg)
+
+
 def _run(args, cwd):
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
     return subprocess.run([sys.executable, "-m", "inrjax", *args], cwd=cwd, env=env,
