@@ -7,6 +7,16 @@ from inrjax.metrics import centreline, diameter_error, max_diameter
 from inrjax.metrics.diameter import _Slicer, section
 
 
+def cubes_mesh(sdf, half_width_mm, length_mm, sp=0.5):
+    """Marching-cubes mesh of the label volume ``sigmoid(-8 sdf)`` on a 0.5 mm grid spanning
+    ``|x|, |z| <= half_width_mm`` and ``0 <= y <= length_mm``; ``sdf(X, Y, Z)`` in mm."""
+    x = np.arange(-half_width_mm, half_width_mm + sp, sp)
+    y = np.arange(0, length_mm + sp, sp)
+    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
+    vol = LabelVolume(1 / (1 + np.exp(sdf(X, Y, Z) * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
+    return marching_cubes(vol)[0]
+
+
 def test_straight_bulged_tube(straight_bulged_tube):
     mesh, truth = straight_bulged_tube
     r = max_diameter(mesh)
@@ -42,14 +52,8 @@ def test_oblique_section_overstates_diameter(straight_bulged_tube):
 
 def test_diameter_of_marching_cubes_reconstruction():
     # End to end: analytic label volume of a bulged tube -> marching cubes -> diameter.
-    sp = 0.5
-    x = np.arange(-12, 12 + sp, sp)
-    y = np.arange(0, 60 + sp, sp)
-    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
-    R = 6.0 + 3.0 * np.exp(-0.5 * ((Y - 30.0) / 7.0) ** 2)  # max diameter 18 mm
-    sd = np.hypot(X, Z) - R
-    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
-    mesh, _ = marching_cubes(vol)
+    mesh = cubes_mesh(lambda X, Y, Z: np.hypot(X, Z) - (6.0 + 3.0 * np.exp(-0.5 * ((Y - 30.0) / 7.0) ** 2)),
+                      12, 60)  # max diameter 18 mm
     assert diameter_error(mesh, 18.0)["abs_diameter_error_mm"] < 0.5
 
 
@@ -57,13 +61,8 @@ def test_sweep_stopped_on_the_shoulder_is_flagged():
     # A bulge of max diameter 18 mm centred 25 mm beyond the cut at y = 50, rising over the
     # mesh's second half: its widest section lies at the cut end (2 (6 + 3 exp(-0.5 (25/20)^2))
     # = 14.75 mm at the cut; less inside the end margin), a lower bound of the true 18 mm.
-    sp = 0.5
-    x = np.arange(-12, 12 + sp, sp)
-    y = np.arange(0, 50 + sp, sp)
-    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
-    sd = np.hypot(X, Z) - (6.0 + 3.0 * np.exp(-0.5 * ((Y - 75.0) / 20.0) ** 2))
-    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
-    mesh, _ = marching_cubes(vol)
+    mesh = cubes_mesh(lambda X, Y, Z: np.hypot(X, Z) - (6.0 + 3.0 * np.exp(-0.5 * ((Y - 75.0) / 20.0) ** 2)),
+                      12, 50)
     r = max_diameter(mesh)
     assert r["at_end"]
     assert 12.5 < r["max_diameter_mm"] < 14.8
@@ -76,13 +75,8 @@ def test_eccentric_aneurysm_at_a_cut_end():
     # the cut). The orthogonal section through the sphere's centre is its great circle, which
     # contains the vessel's (radius 9 mm): 32 mm. Near such a cut, tilted end sections once ate
     # the centreline back past the bulge (issue 10: -20.7 mm on V1).
-    sp = 0.5
-    x = np.arange(-24, 24 + sp, sp)
-    y = np.arange(0, 80 + sp, sp)
-    X, Y, Z = np.meshgrid(x, y, x, indexing="ij")
-    sd = np.minimum(np.hypot(X, Z) - 9.0, np.sqrt((X - 5.0) ** 2 + (Y - 14.0) ** 2 + Z**2) - 16.0)
-    vol = LabelVolume(1 / (1 + np.exp(sd * 8.0)), np.array([x[0], y[0], x[0]]), np.full(3, sp), 1)
-    mesh, _ = marching_cubes(vol)
+    mesh = cubes_mesh(lambda X, Y, Z: np.minimum(np.hypot(X, Z) - 9.0,
+                                                 np.sqrt((X - 5.0) ** 2 + (Y - 14.0) ** 2 + Z**2) - 16.0), 24, 80)
     r = max_diameter(mesh)
     assert abs(r["max_diameter_mm"] - 32.0) < 1.0
     np.testing.assert_allclose(r["location_mm"][1], 14.0, atol=3.0)
