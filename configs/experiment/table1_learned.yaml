@@ -9,6 +9,7 @@
 defaults:
   - override /mesh: paper
 experiment: table1_learned
+seeds: 3
 baseline:
   mesh_method: cubes
 sim:
