@@ -93,6 +93,13 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", f"python -m inrjax -m experiment={exp}"])
         ablations.main([str(d), "--out", str(a.figures / f"{exp}.png")])
         done.append(exp)
+    d = newest_run(a.root, "select_encoding")
+    if d is None:
+        skipped.append("select_encoding")
+    else:
+        tables.main(["selection", str(d), "--name", "select_encoding", "--readme", str(a.readme),
+                     "--command", "python -m inrjax -m experiment=select_encoding"])
+        done.append("select_encoding")
     print(f"\nreport: wrote {', '.join(done) or 'nothing'}; not run yet: {', '.join(skipped) or 'none'}")
     return 0
 

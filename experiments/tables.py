@@ -3,6 +3,7 @@
     python -m experiments.tables table1 multirun/table1/<date>/<time> [--no-comp multirun/no_compensation/...]
     python -m experiments.tables ablation multirun/ablate_encoding/<date>/<time>
     python -m experiments.tables motion_vs_gating multirun/motion_vs_gating/<date>/<time>
+    python -m experiments.tables selection multirun/select_encoding/<date>/<time> [--key inr.num_freqs]
     add --readme experiments/README.md to put the table (between its markers) into the README
 
 Every number comes from the runs' ``metrics.json``; nothing here is typed by hand.
@@ -292,6 +293,43 @@ def ablation_table(runs: list[Run]) -> str:
     return markdown(header, rows)
 
 
+def selection(runs: list[Run], key: str, criterion: str = "assd_mm") -> tuple[str, str]:
+    """Choose ``key``'s value by the lowest INR ``criterion`` averaged over the volunteers.
+
+    For a multirun of tuning volunteers x values of ``key`` (``select_encoding``): one row per
+    value with each metric's mean over the volunteers (of the seed means) and how many
+    volunteers ran it. Returns ``(markdown table, chosen value)``.
+    """
+    by_value: dict[str, list[Run]] = {}
+    for r in runs:
+        by_value.setdefault(str(r.override(key)), []).append(r)
+    header = [key, "volunteers"] + [f"mean {c[1]}" for c in COLUMNS] + ["mean compounding ASSD (mm)"]
+    rows, score = [], {}
+    for value, group in sorted(by_value.items(), key=lambda kv: _sortable(kv[0])):
+        def mean(name: str, k: str) -> float | None:
+            xs = [_num(r.method(name), k) for r in group]
+            xs = [x for x in xs if x is not None]
+            return sum(xs) / len(xs) if xs else None
+        cells = {k: mean("inr", k) for k, _, _ in COLUMNS}
+        if cells[criterion] is not None and len(group) == max(len(g) for g in by_value.values()):
+            score[value] = cells[criterion]
+        comp = mean("compounding", "assd_mm")
+        rows.append([value, ", ".join(r.volunteer for r in group)]
+                    + [("-" if cells[k] is None else s.format(cells[k])) for k, _, s in COLUMNS]
+                    + ["-" if comp is None else f"{comp:.2f}"])
+    if not score:
+        raise ValueError(f"selection: no value of {key} has {criterion} on every volunteer")
+    chosen = min(score, key=score.get)
+    return markdown(header, rows), chosen
+
+
+def _sortable(v: str):
+    try:
+        return (0, float(v), v)
+    except ValueError:
+        return (1, 0.0, v)
+
+
 def run_facts(runs: list[Run]) -> str:
     """Device, total job time and the command line behind a set of runs."""
     envs = [json.loads((r.path / "env.json").read_text()) for r in runs if (r.path / "env.json").exists()]
@@ -316,13 +354,15 @@ def put_in_readme(readme: Path, name: str, body: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=("table1", "ablation", "no_compensation", "motion_vs_gating"))
+    ap.add_argument("kind", choices=("table1", "ablation", "no_compensation", "motion_vs_gating", "selection"))
     ap.add_argument("runs", nargs="+", help="run or multirun directories")
     ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
     ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
     ap.add_argument("--readme", type=Path, help="write the table into this README, between its markers")
     ap.add_argument("--name", help="README block name (default: the kind, or the experiment name)")
     ap.add_argument("--command", default="", help="the command that made the runs, quoted in the README")
+    ap.add_argument("--key", default="inr.num_freqs", help="selection: the swept key to choose")
+    ap.add_argument("--criterion", default="assd_mm", help="selection: the INR metric to minimise")
     a = ap.parse_args(argv)
     runs = find_runs(*a.runs)
     if a.kind == "table1":
@@ -334,6 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     elif a.kind == "motion_vs_gating":
         body = (f"{motion_vs_gating_table(runs)}\n\nFindings (issue 10 acceptance; roughness and accuracy "
                 f"of the INR mesh):\n\n{findings_markdown(motion_findings(runs))}")
+    elif a.kind == "selection":
+        summary, chosen = selection(runs, a.key, a.criterion)
+        body = (f"{ablation_table(runs)}\n\nMean over the volunteers; chosen by the lowest mean INR "
+                f"{a.criterion}: **{a.key} = {chosen}**\n\n{summary}")
     else:
         body = ablation_table(runs)
     facts = run_facts(runs)
@@ -341,8 +385,8 @@ def main(argv: list[str] | None = None) -> int:
         body = f"`{a.command}`\n\n{facts}\n\n{body}"
     else:
         body = f"{facts}\n\n{body}"
-    name = a.name or (runs[0].config.get("experiment") if a.kind == "ablation" else a.kind)
-    if a.kind == "ablation":
+    name = a.name or (runs[0].config.get("experiment") if a.kind in ("ablation", "selection") else a.kind)
+    if a.kind in ("ablation", "selection"):
         body = f"### {name}\n\n{body}"
     print(body)
     if a.readme:

@@ -182,3 +182,28 @@ def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):
     assert found["(oracle, true w) motion beats gating on ASSD and diameter error on at least 4 of the 4"] is True
     motion.main([str(tmp_path), "--out", str(tmp_path / "m.png")])
     assert (tmp_path / "m.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_selection_picks_the_lowest_mean_over_volunteers(tmp_path):
+    # L = 4 is best on r1 alone (0.30), but L = 0 has the lowest mean over r1-r3 (0.40 vs 0.50)
+    assd = {("r1", "0"): 0.45, ("r2", "0"): 0.35, ("r3", "0"): 0.40,
+            ("r1", "4"): 0.30, ("r2", "4"): 0.60, ("r3", "4"): 0.60,
+            ("r1", "10"): 0.90, ("r2", "10"): 0.80, ("r3", "10"): 0.70}
+    for i, ((vol, L), a) in enumerate(assd.items()):
+        d = tmp_path / str(i)
+        (d / ".hydra").mkdir(parents=True)
+        (d / ".hydra" / "overrides.yaml").write_text(f"- volunteer={vol}\n- inr.num_freqs={L}\n")
+        methods = {"inr": {"assd_mm": a, "dice": 1 - a / 10}, "compounding": {"assd_mm": 0.55}}
+        (d / "metrics.json").write_text(json.dumps({"train_frames": 100, "methods": methods}))
+        (d / "config.json").write_text(json.dumps({"volunteer": {"name": vol}, "data": {"kind": "sim"}}))
+    table, chosen = tables.selection(find_runs(tmp_path), "inr.num_freqs")
+    assert chosen == "0"
+    rows = [r for r in table.splitlines()[2:]]
+    assert [r.split(" | ")[0] for r in rows] == ["| 0", "| 4", "| 10"]  # numeric order, not "10" < "4"
+    assert "| 0.40 |" in rows[0] and "| 0.50 |" in rows[1] and "| 0.80 |" in rows[2]
+    # a value missing a volunteer is not eligible, however low its mean
+    import shutil
+    for i in (0, 1):
+        shutil.rmtree(tmp_path / str(i))
+    _, chosen = tables.selection(find_runs(tmp_path), "inr.num_freqs")
+    assert chosen == "4"
