@@ -376,8 +376,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"of the INR mesh):\n\n{findings_markdown(motion_findings(runs))}")
     elif a.kind == "selection":
         summary, chosen = selection(runs, a.key, a.criterion)
+        title = {k: t for k, t, _ in COLUMNS}.get(a.criterion, a.criterion)
         body = (f"{ablation_table(runs)}\n\nMean over the volunteers; chosen by the lowest mean INR "
-                f"{a.criterion}: **{a.key} = {chosen}**\n\n{summary}")
+                f"{title}: **{a.key} = {chosen}**\n\n{summary}")
     else:
         body = ablation_table(runs)
     facts = run_facts(runs)

@@ -6,9 +6,12 @@
 # select_encoding block); ablate_encoding then shows the same grid on V1.
 #
 #   python -m inrjax -m experiment=select_encoding
-#   python -m experiments.tables ablation multirun/select_encoding/<date>/<time> --readme experiments/README.md
+#   python -m experiments.tables selection multirun/select_encoding/<date>/<time> --readme experiments/README.md
 #
-# Runtime: see experiments/README.md (select_encoding block).
+# Runtime (2 shared CPU cores, fast preset, seeds 3): 15 min of job time for the 12 jobs (22 min
+#   wall with r2 and r3 simulated first; 2026-12-15). Result (that run): L = 6 (mean INR ASSD over r1-r3 0.59 mm;
+#   L = 10 0.71, L = 4 1.34, L = 0 2.52: with few frequencies the label field collapses over
+#   part of the vessel on some volunteers), so configs/inr/fast.yaml keeps L = 6.
 experiment: select_encoding
 seeds: 3
 hydra:
