@@ -63,6 +63,13 @@ def main(argv: list[str] | None = None) -> int:
         renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
         bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
         done.append(exp)
+    d = newest_run(a.root, "perfect_masks")  # Table I's layout, no figures
+    if d is None:
+        skipped.append("perfect_masks")
+    else:
+        tables.main(["table1", str(d), "--name", "perfect_masks", "--readme", str(a.readme),
+                     "--command", "python -m inrjax -m experiment=perfect_masks"])
+        done.append("perfect_masks")
     if nc is not None:
         t1 = newest_run(a.root, "table1")
         tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
