@@ -17,6 +17,8 @@ from experiments import tables
 from experiments.figures import ablations, bars, motion, renders, trajectory
 
 TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
+# experiments with a table and no figure: name -> experiments.tables kind
+TABLE_ONLY = {"perfect_masks": "table1", "select_encoding": "selection"}
 ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh")
 
 
@@ -63,13 +65,6 @@ def main(argv: list[str] | None = None) -> int:
         renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
         bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
         done.append(exp)
-    d = newest_run(a.root, "perfect_masks")  # Table I's layout, no figures
-    if d is None:
-        skipped.append("perfect_masks")
-    else:
-        tables.main(["table1", str(d), "--name", "perfect_masks", "--readme", str(a.readme),
-                     "--command", "python -m inrjax -m experiment=perfect_masks"])
-        done.append("perfect_masks")
     if nc is not None:
         t1 = newest_run(a.root, "table1")
         tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
@@ -100,13 +95,14 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", f"python -m inrjax -m experiment={exp}"])
         ablations.main([str(d), "--out", str(a.figures / f"{exp}.png")])
         done.append(exp)
-    d = newest_run(a.root, "select_encoding")
-    if d is None:
-        skipped.append("select_encoding")
-    else:
-        tables.main(["selection", str(d), "--name", "select_encoding", "--readme", str(a.readme),
-                     "--command", "python -m inrjax -m experiment=select_encoding"])
-        done.append("select_encoding")
+    for exp, kind in TABLE_ONLY.items():
+        d = newest_run(a.root, exp)
+        if d is None:
+            skipped.append(exp)
+            continue
+        tables.main([kind, str(d), "--name", exp, "--readme", str(a.readme),
+                     "--command", f"python -m inrjax -m experiment={exp}"])
+        done.append(exp)
     print(f"\nreport: wrote {', '.join(done) or 'nothing'}; not run yet: {', '.join(skipped) or 'none'}")
     return 0
 
