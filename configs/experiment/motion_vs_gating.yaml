@@ -13,18 +13,16 @@
 #   python -m experiments.tables motion_vs_gating multirun/motion_vs_gating/<date>/<time> --readme experiments/README.md
 #   python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out experiments/figures/motion_vs_gating.png
 #
-# Runtime (2 CPU cores, 2026-12-14): about 35 s a motion job, 30 s a gated one, with the sweeps
-#   cached and the compile cache warm (the 5 motion jobs: 2.9 min); simulating each new
-#   volunteer adds about 1 min.
-# Measured (INR, experiments/README.md has the tables; motion rows of session 5):
+# Runtime (2 shared CPU cores, 2026-12-15, the 560-frame sweeps cached): about 65 s a motion
+#   job, 45-80 s a gated or uncompensated one; 16.4 min of job time for the 15 jobs.
+# Measured (INR, session 8; experiments/README.md has the tables):
 #   ASSD gating / no compensation / motion / oracle (breathing=motion_oracle, w = truth)
-#   V1 0.61/0.97/0.47/0.43, V2 1.03/1.00/0.47/0.47, R1 0.47/1.37/0.44/0.45,
-#   R2 0.71/0.82/0.46/0.44, R3 0.51/0.99/0.42/0.40 mm: motion beats gating on ASSD 5/5;
-#   |diameter error| against the whole sweep's truth 5/5, against each method's own imaged
-#   region 2/5 (gating's region stops short of the aneurysm); roughness 0.209-0.237 vs
-#   gating's 0.175-0.225 mm. Held-out seeds 12-19: ASSD 7/8, diameter 8/8.
-#   The oracle (5 more jobs, ~3 min):
-#   python -m inrjax -m experiment=motion_vs_gating volunteer=v1,v2,r1,r2,r3 breathing=motion_oracle
+#   V1 0.50/1.11/0.39/0.40, V2 0.62/1.39/0.38/0.36, R1 0.57/1.36/0.44/0.43,
+#   R2 0.71/1.01/0.37/0.35, R3 0.38/1.02/0.36/0.39 mm: motion beats gating on ASSD 5/5 and on
+#   |diameter error| 4/5 (R3 +1.60 vs +1.37 mm does not); roughness within 10 % of gating's on
+#   4/5 (R2 13 % rougher). Held-out seeds 12-19 (earlier 400-frame sweeps): ASSD 7/8.
+#   The oracle (5 more jobs, ~5 min):
+#   python -m inrjax -m experiment=motion_vs_gating breathing=motion_oracle hydra.sweep.dir=<the same dir>/oracle
 defaults:
   - override /mesh: paper
   - override /scan: free
