@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from experiments.figures.common import METHOD_COLOURS, cell_label, plt, runs_and_out, save
+from experiments.figures.common import legend_below, METHOD_COLOURS, cell_label, plt, runs_and_out, save
 from experiments.results import table1_order
 
 PANELS = (("laplacian_mean_mm", "roughness mean (mm)"), ("laplacian_median_mm", "roughness median (mm)"),
@@ -36,7 +36,7 @@ def main(argv=None) -> None:
                    label="no INR (compounding)" if m == "compounding" else "with INR")
         ax.set_title(title, fontsize=9)
         ax.set_xticks(x, [cell_label(r) for r in runs], rotation=20, fontsize=7)
-    axes[0, 0].legend(fontsize=7)
+    legend_below(fig, axes[0, 0])
     print(save(fig, out))
 
 

@@ -30,6 +30,12 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
+def legend_below(fig, ax, fontsize: int = 8) -> None:
+    """One legend for the whole figure (labels of ``ax``), under the panels, where it hides no bar."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=fontsize)
+
+
 def runs_and_out(argv, doc: str, default_out: str | None) -> tuple[list[Run], Path]:
     """Parse ``RUN_DIR... --out PNG`` (``--out`` required when ``default_out`` is None)."""
     ap = argparse.ArgumentParser(description=doc)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from experiments.figures.bars import value
-from experiments.figures.common import plt, runs_and_out, save
+from experiments.figures.common import legend_below, plt, runs_and_out, save
 from experiments.tables import COMPENSATION, COMPENSATION_NAMES, by_volunteer
 
 COLOURS = {"exhale": "tab:blue", "none": "tab:gray", "motion": "tab:red", "motion_oracle": "tab:orange"}
@@ -39,7 +39,7 @@ def main(argv=None) -> None:
                    label=COMPENSATION_NAMES[mode])
         ax.set_title(title, fontsize=9)
         ax.set_xticks(x, [v.upper() for v in vols], fontsize=8)
-    axes[0, 0].legend(fontsize=7)
+    legend_below(fig, axes[0, 0])
     fig.suptitle("Free breathing, INR: exhale gating vs every frame (uncompensated / motion model / "
                  "motion model with the true w)", fontsize=10)
     print(save(fig, out))
