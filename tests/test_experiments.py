@@ -1,8 +1,8 @@
 """Every experiment runs at debug=tiny; tables and figures are built from the results files alone.
 
 ``table1`` runs as a real Hydra multirun (subprocess, all four cells); every other experiment
-runs its first grid point in-process on the same cached sweeps, so the whole file takes about
-a minute and a half on two cores.
+runs its first grid point in-process on the same cached sweeps, or, when it needs sweeps of its
+own (``OWN_SWEEPS``), in a second xdist group that runs beside the first.
 """
 
 from __future__ import annotations
@@ -75,14 +75,36 @@ def test_table1_multirun_gives_every_cell(table1_dir):
     assert len(tables.findings(runs)) >= len(runs)
 
 
-@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e != "table1"])
+# Experiments whose first grid point simulates a sweep table1 does not have (another volunteer
+# or another segmenter): they run in their own xdist group, beside the table1 group, on their
+# own cache, so the two slowest chains of this file share the two workers.
+OWN_SWEEPS = ("perfect_masks", "select_encoding", "table1_learned")
+
+
+@pytest.fixture(scope="module")
+def own_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("own_sweeps") / "cache"
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e not in ("table1", *OWN_SWEEPS)])
 def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
-    overrides = [f"experiment={experiment}", *first_grid_point(experiment), *TINY,
-                 f"cache_dir={table1_dir}/cache"]
+    run_first_grid_point(experiment, table1_dir / "cache", tmp_path)
+
+
+@pytest.mark.xdist_group("experiments_own_sweeps")
+@pytest.mark.parametrize("experiment", OWN_SWEEPS)
+def test_experiment_with_its_own_sweeps_runs_at_debug_tiny(experiment, own_cache, tmp_path):
+    assert experiment in EXPERIMENTS
+    run_first_grid_point(experiment, own_cache, tmp_path)
+
+
+def run_first_grid_point(experiment: str, cache: Path, out: Path) -> None:
+    """Run the experiment's first grid point at debug=tiny in-process and check its metrics."""
+    overrides = [f"experiment={experiment}", *first_grid_point(experiment), *TINY, f"cache_dir={cache}"]
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
     assert cfg.experiment == experiment
-    m = pipeline.run(cfg, tmp_path)
+    m = pipeline.run(cfg, out)
     assert m["train_frames"] > 0 and "inr" in m["methods"]
     if cfg.seeds > 1:  # seeds vmapped in one job: the INR's numbers are a mean with a spread
         assert len(m["inr_seeds"]) == cfg.seeds and m["methods"]["inr"]["seeds"] == cfg.seeds
@@ -90,7 +112,7 @@ def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
         if vals:  # a tiny fit may not reach p = 0.5 anywhere (then its seeds report mesh errors)
             assert m["methods"]["inr"]["laplacian_mean_mm"] == pytest.approx(np.mean(vals))
         assert m["methods"]["inr"]["failed_seeds"] == cfg.seeds - len(vals)
-    saved = json.loads((tmp_path / "metrics.json").read_text())
+    saved = json.loads((out / "metrics.json").read_text())
     assert saved["methods"].keys() == m["methods"].keys()
 
 
