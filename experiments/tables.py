@@ -297,8 +297,9 @@ def selection(runs: list[Run], key: str, criterion: str = "assd_mm") -> tuple[st
     """Choose ``key``'s value by the lowest INR ``criterion`` averaged over the volunteers.
 
     For a multirun of tuning volunteers x values of ``key`` (``select_encoding``): one row per
-    value with each metric's mean over the volunteers (of the seed means) and how many
-    volunteers ran it. Returns ``(markdown table, chosen value)``.
+    value with each metric's mean over the volunteers (of the seed means) and which
+    volunteers ran it; only values run on every volunteer may be chosen. Returns
+    ``(markdown table, chosen value)``.
     """
     by_value: dict[str, list[Run]] = {}
     for r in runs:
