@@ -298,13 +298,14 @@ def selection(runs: list[Run], key: str, criterion: str = "assd_mm") -> tuple[st
 
     For a multirun of tuning volunteers x values of ``key`` (``select_encoding``): one row per
     value with each metric's mean over the volunteers (of the seed means) and which
-    volunteers ran it; only values run on every volunteer may be chosen. Returns
+    volunteers ran it; only a value with ``criterion`` on every volunteer may be chosen. Returns
     ``(markdown table, chosen value)``.
     """
     by_value: dict[str, list[Run]] = {}
     for r in runs:
         by_value.setdefault(str(r.override(key)), []).append(r)
     header = [key, "volunteers"] + [f"mean {c[1]}" for c in COLUMNS] + ["mean compounding ASSD (mm)"]
+    every_volunteer = {r.volunteer for r in runs}
     rows, score = [], {}
     for value, group in sorted(by_value.items(), key=lambda kv: _sortable(kv[0])):
         def mean(name: str, k: str) -> float | None:
@@ -312,8 +313,9 @@ def selection(runs: list[Run], key: str, criterion: str = "assd_mm") -> tuple[st
             xs = [x for x in xs if x is not None]
             return sum(xs) / len(xs) if xs else None
         cells = {k: mean("inr", k) for k, _, _ in COLUMNS}
-        if cells[criterion] is not None and len(group) == max(len(g) for g in by_value.values()):
-            score[value] = cells[criterion]
+        on_every = {r.volunteer for r in group if _num(r.method("inr"), criterion) is not None}
+        if on_every == every_volunteer:
+            score[value] = mean("inr", criterion)
         comp = mean("compounding", "assd_mm")
         rows.append([value, ", ".join(r.volunteer for r in group)]
                     + [("-" if cells[k] is None else s.format(cells[k])) for k, _, s in COLUMNS]
