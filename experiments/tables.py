@@ -34,6 +34,8 @@ COLUMNS = (
     ("volume_change", "volume change", "{:+.1%}"),
     ("max_diameter_mm", "max diameter (mm)", "{:.1f}"),
     ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
+    # the same maximum read from each section's moment ellipse: no extreme value of surface noise
+    ("ellipse_diameter_error_mm", "diameter error, moment ellipse (mm)", "{:+.2f}"),
 )
 
 
@@ -105,6 +107,10 @@ def findings(runs: list[Run], no_comp: list[Run] | None = None) -> list[tuple[st
             out.append((f"{cell}: INR max diameter within 1 mm of the truth", abs(inr["diameter_error_mm"]) <= 1.0,
                         f"{inr['max_diameter_mm']:.1f} vs truth {inr['max_diameter_mm'] - inr['diameter_error_mm']:.1f}"
                         f" mm ({inr['diameter_error_mm']:+.2f})"))
+        if "ellipse_diameter_error_mm" in inr:
+            e = inr["ellipse_diameter_error_mm"]
+            out.append((f"{cell}: INR max diameter within 1 mm of the truth, read by moment ellipses", abs(e) <= 1.0,
+                        f"{e:+.2f} mm (compounding {comp.get('ellipse_diameter_error_mm', float('nan')):+.2f})"))
     for nc in no_comp or []:
         free = [r for r in runs if r.volunteer == nc.volunteer and r.scan == "free"]
         if not free:

@@ -656,7 +656,7 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
 
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",
-                "max_diameter_mm", "diameter_error_mm", "watertight")
+                "max_diameter_mm", "diameter_error_mm", "ellipse_diameter_error_mm", "watertight")
 
 
 def summary_table(metrics: dict[str, Any]) -> str:
@@ -669,10 +669,10 @@ def summary_table(metrics: dict[str, Any]) -> str:
     if methods:
         names = list(methods)
         lines.append("")
-        lines.append(f"  {'metric':<22}" + "".join(f"{n:>14}" for n in names))
+        lines.append(f"  {'metric':<26}" + "".join(f"{n:>14}" for n in names))
         for k in SUMMARY_KEYS:
             if any(k in methods[n] for n in names):
-                lines.append(f"  {k:<22}" + "".join(f"{fmt(methods[n].get(k, '-')):>14}" for n in names))
+                lines.append(f"  {k:<26}" + "".join(f"{fmt(methods[n].get(k, '-')):>14}" for n in names))
         for n in names:
             if "mesh_error" in methods[n]:
                 lines.append(f"  {n}: {methods[n]['mesh_error']}")

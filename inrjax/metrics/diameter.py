@@ -39,9 +39,10 @@ class _Slicer:
         self.face_edges = np.asarray(tm.faces_unique_edges, np.int64)  # [F, 3] into edges_unique
 
     def loops(self, origin: np.ndarray, normal: np.ndarray, r_max: float) -> list[np.ndarray]:
-        """Cut points ``[P_k, 3]`` of each loop with a point within ``r_max`` mm of ``origin``."""
+        """Cut points ``[P_k, 3]`` of each loop with a point within ``r_max`` mm of ``origin``,
+        in order around the loop (on a watertight mesh each cut point has two neighbours)."""
         from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+        from scipy.sparse.csgraph import connected_components, depth_first_order
 
         d = (self.v - origin) @ normal
         # 1e-12 mm: a vertex exactly on the plane counts as just above it (no double hits).
@@ -62,7 +63,8 @@ class _Slicer:
         graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
         _, comp = connected_components(graph, directed=False)
         near = np.linalg.norm(p - origin, axis=1) <= r_max
-        return [p[comp == c] for c in np.unique(comp[near])]
+        starts = [int(np.flatnonzero(comp == c)[0]) for c in np.unique(comp[near])]
+        return [p[depth_first_order(graph, i, directed=False, return_predecessors=False)] for i in starts]
 
 
 def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: float = np.inf) -> dict | None:
@@ -74,7 +76,9 @@ def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: floa
     Returns:
       ``None`` if the plane misses; else ``centroid [3]`` (area centroid of the loop's
       convex hull), ``diameter_mm`` (max caliper width of the hull), ``area_mm2`` (hull area),
-      ``contains`` (whether ``origin`` lies inside the hull).
+      ``contains`` (whether ``origin`` lies inside the hull), ``ellipse_major_mm`` (major axis
+      of the loop's own moment ellipse, :func:`moment_ellipse_axes`: the hull would ride on
+      the tips of the bumps).
     """
     n = normal / np.linalg.norm(normal)
     u, v = _plane_basis(n)
@@ -90,17 +94,42 @@ def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: floa
         inside = bool((hull.equations[:, 2] <= 0).all())  # origin (0, 0) against every hull edge
         dist = 0.0 if inside else float(np.linalg.norm(q, axis=1).min())
         if best is None or dist < best[0]:
-            best = (dist, q[hull.vertices], inside)
+            best = (dist, q[hull.vertices], inside, q)
     if best is None:
         return None
-    _, poly, inside = best
+    _, poly, inside, loop = best
     x, y = poly[:, 0], poly[:, 1]
     cross = x * np.roll(y, -1) - np.roll(x, -1) * y
     area = 0.5 * cross.sum()
     c2 = np.array([(x + np.roll(x, -1)) @ cross, (y + np.roll(y, -1)) @ cross]) / (6.0 * area)
     diam = float(np.linalg.norm(poly[:, None] - poly[None], axis=-1).max())
     return {"centroid": origin + c2[0] * u + c2[1] * v, "diameter_mm": diam, "area_mm2": float(area),
-            "contains": inside}
+            "contains": inside, "ellipse_major_mm": float(moment_ellipse_axes(loop)[0])}
+
+
+def moment_ellipse_axes(poly: np.ndarray) -> np.ndarray:
+    """Major and minor axis (mm) of the ellipse with the area second moments of a polygon.
+
+    A filled ellipse of semi-axes a >= b has central second moments a^2/4 and b^2/4 along its
+    axes, so the axes are 4 sqrt of the eigenvalues of the polygon's area covariance. Written
+    out (Green's theorem over the edges) because neither scipy nor trimesh gives the second
+    moments of a planar polygon.
+
+    Args:
+      poly: ``[K, 2]`` vertices of a simple polygon, mm, either orientation.
+    Returns:
+      ``[2]``: major, minor axis, mm.
+    """
+    x, y = poly[:, 0], poly[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    area = 0.5 * cross.sum()
+    cx, cy = ((x + x1) * cross).sum() / (6 * area), ((y + y1) * cross).sum() / (6 * area)
+    sxx = ((x * x + x * x1 + x1 * x1) * cross).sum() / (12 * area) - cx * cx
+    syy = ((y * y + y * y1 + y1 * y1) * cross).sum() / (12 * area) - cy * cy
+    sxy = ((x * y1 + 2 * x * y + 2 * x1 * y1 + x1 * y) * cross).sum() / (24 * area) - cx * cy
+    eig = np.linalg.eigvalsh(np.array([[sxx, sxy], [sxy, syy]]))
+    return 4.0 * np.sqrt(np.clip(eig[::-1], 0.0, None))
 
 
 def _resample(points: np.ndarray, step: float) -> np.ndarray:
@@ -216,6 +245,8 @@ def max_diameter(mesh: Mesh, *, step_mm: float = 1.0, end_margin_mm: float | Non
     Returns:
       ``max_diameter_mm``, ``location_mm [3]`` (centreline point of the maximum), ``s_mm [C]``,
       ``diameters_mm [C]`` (the profile; NaN inside the end margins), ``centreline [C, 3]``,
+      ``max_ellipse_major_mm`` (the maximum of the sections' moment-ellipse major axes over
+      the same profile: the noise-robust reading),
       ``at_end`` (bool: the maximum lies within one of its radii of the centreline's ends, so
       the widest part may lie beyond the mesh, e.g. a sweep that stopped on the aneurysm's
       shoulder; the value is then a lower bound and sensitive to where the mesh is cut).
@@ -229,18 +260,23 @@ def max_diameter(mesh: Mesh, *, step_mm: float = 1.0, end_margin_mm: float | Non
         raise ValueError(f"mesh: centreline of {s[-1]:.3g} mm is shorter than twice the end margin {margin:.3g} mm")
     prof = np.where(inner, d, np.nan)
     i = int(np.nanargmax(prof))
+    ellipse = np.array([x["ellipse_major_mm"] for x in cl["sections"]])[inner]
     at_end = bool(min(s[i], s[-1] - s[i]) < 0.5 * prof[i])
     return {
         "max_diameter_mm": float(prof[i]), "location_mm": cl["points"][i], "s_mm": s,
         "diameters_mm": prof, "centreline": cl["points"], "at_end": at_end,
+        "max_ellipse_major_mm": float(ellipse.max()),
     }
 
 
 def diameter_error(mesh: Mesh, true_max_diameter_mm: float, **kwargs) -> dict[str, float]:
-    """Maximum-diameter error of ``mesh`` against the truth (mm), for ``metrics.json``."""
+    """Maximum-diameter error of ``mesh`` against the truth (mm), for ``metrics.json``: the
+    caliper maximum (the headline) and the moment-ellipse reading (``ellipse_*``)."""
     md = max_diameter(mesh, **kwargs)
     got = md["max_diameter_mm"]
     return {
+        "ellipse_max_diameter_mm": md["max_ellipse_major_mm"],
+        "ellipse_diameter_error_mm": md["max_ellipse_major_mm"] - float(true_max_diameter_mm),
         "max_diameter_mm": got, "max_diameter_at_end": md["at_end"],
         "true_max_diameter_mm": float(true_max_diameter_mm),
         "diameter_error_mm": got - float(true_max_diameter_mm),

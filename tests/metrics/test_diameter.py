@@ -80,3 +80,56 @@ def test_eccentric_aneurysm_at_a_cut_end():
     r = max_diameter(mesh)
     assert abs(r["max_diameter_mm"] - 32.0) < 1.0
     np.testing.assert_allclose(r["location_mm"][1], 14.0, atol=3.0)
+
+
+def noisy_tube(radius_mm, noise_mm, seed=0, semi_axes=None):
+    """Straight tube along y (120 mm, capped) whose wall is displaced radially by smooth random
+    bumps of RMS ``noise_mm`` (angular orders 6-24, 4-15 mm along the tube), or, with
+    ``semi_axes=(a, b)``, an elliptic tube without noise."""
+    from tests.metrics.conftest import tube_mesh
+
+    s = np.linspace(0, 120, 241)
+    c = np.stack([np.zeros_like(s), s, np.zeros_like(s)], -1)
+    m = tube_mesh(c, np.tile([0.0, 1.0, 0.0], (len(s), 1)), np.full(len(s), radius_mm), n_theta=128)
+    v = m.vertices.copy()
+    ring = slice(0, len(s) * 128)  # the caps' two centre vertices stay on the axis
+    th = np.arctan2(v[ring, 2], v[ring, 0])
+    if semi_axes is not None:
+        a, b = semi_axes
+        v[ring, 0], v[ring, 2] = a * np.cos(th), b * np.sin(th)
+    else:
+        rng = np.random.default_rng(seed)
+        bump = np.zeros(len(th))
+        for _ in range(40):
+            k, lam = rng.integers(6, 25), rng.uniform(4.0, 15.0)
+            bump += np.cos(k * th + rng.uniform(0, 2 * np.pi)) * np.cos(2 * np.pi * v[ring, 1] / lam + rng.uniform(0, 2 * np.pi))
+        bump *= noise_mm / bump.std()
+        v[ring, 0] += bump * np.cos(th)
+        v[ring, 2] += bump * np.sin(th)
+    return type(m)(v, m.faces)
+
+
+def test_caliper_maximum_reads_surface_noise_as_width_and_the_moment_ellipse_does_not():
+    # A 50 mm tube with 0.3 mm RMS wall noise (the INR meshes' surface error is ASSD 0.3-0.4
+    # mm): the maximum caliper over all sections is an extreme value of the noise, about
+    # +1 mm; the moment ellipse averages the bumps.
+    r = max_diameter(noisy_tube(25.0, 0.3))
+    assert r["max_diameter_mm"] - 50.0 > 0.6
+    assert abs(r["max_ellipse_major_mm"] - 50.0) < 0.2
+    clean = max_diameter(noisy_tube(25.0, 0.0))
+    assert abs(clean["max_diameter_mm"] - 50.0) < 0.05 and abs(clean["max_ellipse_major_mm"] - 50.0) < 0.05
+
+
+def test_moment_ellipse_of_an_elliptic_tube_is_its_major_axis():
+    r = max_diameter(noisy_tube(25.0, 0.0, semi_axes=(27.0, 20.0)))
+    np.testing.assert_allclose(r["max_diameter_mm"], 54.0, atol=0.05)
+    np.testing.assert_allclose(r["max_ellipse_major_mm"], 54.0, atol=0.1)
+
+
+def test_moment_ellipse_axes_of_a_rectangle():
+    # A w x h rectangle has second moments w^2/12 and h^2/12: axes 4 sqrt(w^2/12) = 2w/sqrt(3).
+    from inrjax.metrics.diameter import moment_ellipse_axes
+
+    poly = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 2.0], [0.0, 2.0]]) @ np.array([[0.6, 0.8], [-0.8, 0.6]])
+    np.testing.assert_allclose(moment_ellipse_axes(poly), [12 / np.sqrt(3), 4 / np.sqrt(3)], rtol=1e-9)
+    np.testing.assert_allclose(moment_ellipse_axes(poly[::-1]), [12 / np.sqrt(3), 4 / np.sqrt(3)], rtol=1e-9)

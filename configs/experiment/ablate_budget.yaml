@@ -1,0 +1,19 @@
+# @package _global_
+# Training budget with perfect masks: Table I's free-breathing cells (V1, V2; every segmenter
+# failure rate zero, as experiment=perfect_masks) fitted for 1,000, 4,000 and 12,000 optimiser
+# steps of 2,048 pixels (the `fast` preset is 1,000: each training pixel is seen about 0.25
+# times). Asks whether the INR's diameter excess is the fit's, not the pipeline's; 3 fit seeds
+# vmapped in each job.
+#
+#   python -m inrjax -m experiment=ablate_budget
+#   python -m experiments.tables selection multirun/ablate_budget/<date>/<time> --key train.steps --criterion abs_diameter_error_mm --readme experiments/README.md
+#
+# Runtime (2 shared CPU cores, seeds 3): see experiments/README.md, ablate_budget block.
+defaults:
+  - /experiment/perfect_masks
+experiment: ablate_budget
+hydra:
+  sweeper:
+    params:
+      volunteer: v1,v2
+      train.steps: 1000,4000,12000
