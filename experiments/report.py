@@ -19,7 +19,8 @@ from experiments.figures import ablations, bars, motion, renders, trajectory
 TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
 # experiments with a table and no figure: name -> experiments.tables kind
 TABLE_ONLY = {"perfect_masks": "table1", "select_encoding": "selection"}
-ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh")
+ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh",
+             "ablate_budget")
 
 
 # motion_vs_gating variants: README block (= multirun folder) -> the command that made them

@@ -78,7 +78,8 @@ def test_table1_multirun_gives_every_cell(table1_dir):
 # Experiments whose first grid point simulates a sweep table1 does not have (another volunteer
 # or another segmenter): they run in their own xdist group, beside the table1 group, on their
 # own cache, so the two slowest chains of this file share the two workers.
-OWN_SWEEPS = ("perfect_masks", "select_encoding", "table1_learned")
+# ablate_budget after perfect_masks: it reuses that sweep from the cache
+OWN_SWEEPS = ("perfect_masks", "ablate_budget", "select_encoding", "table1_learned")
 
 
 @pytest.fixture(scope="module")
