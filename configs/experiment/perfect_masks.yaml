@@ -9,7 +9,8 @@
 # Runtime (2 shared CPU cores, fast preset, seeds 3, 2026-12-15): 5.1 min of job time for the
 #   2 jobs, each simulating its sweep first (about 1.5 min). Measured: INR diameter +1.34 (V1) and +1.00 mm (V2),
 #   compounding +0.99 and +1.23 mm; so about 1 mm of the Table I diameter error is not the
-#   segmenter's (experiments/README.md, perfect_masks block).
+#   segmenter's (experiments/README.md, perfect_masks block). Read by moment ellipses (no
+#   extreme value of surface noise): INR +0.59 / +0.44 mm, compounding +0.15 / +0.26 mm.
 defaults:
   - override /mesh: paper
 experiment: perfect_masks

@@ -19,7 +19,8 @@
 #   compounding -> INR, 0.358 -> 0.307 (V1 breath-hold), 0.324 -> 0.292 (V1 free),
 #   0.358 -> 0.327 (V2 breath-hold), 0.332 -> 0.281 mm (V2 free); INR ASSD 0.42-0.62 mm (compounding
 #   0.41-0.55), Dice 0.95-0.98, volume change -0.4 to +2.4 %; maximum diameter +1.9 to +3.3 mm
-#   over the truth (compounding +1.1 to +4.5).
+#   over the truth (compounding +1.1 to +4.5); read by moment ellipses +0.9 to +2.9 mm
+#   (compounding +0.2 to +2.6).
 # The paper's schedule on the GPU: experiment=table1_paper.
 defaults:
   - override /mesh: paper

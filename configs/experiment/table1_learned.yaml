@@ -9,7 +9,8 @@
 #   4 jobs, the learned segmenter's sweeps simulated in them. Measured (that run): INR roughness
 #   below compounding's and volume within 5 % in 4/4 cells; INR ASSD no worse in 2/4 (V1 0.26 vs
 #   0.28 breath-hold, 0.41 vs 0.42 mm free; V2 0.25 vs 0.24, 0.46 vs 0.34 mm); maximum diameter
-#   +1.1 to +1.5 mm (compounding +1.0 to +2.2).
+#   +1.1 to +1.5 mm (compounding +1.0 to +2.2); read by moment ellipses +0.67 to +1.02 mm
+#   (compounding +0.28 to +1.44).
 defaults:
   - override /mesh: paper
 experiment: table1_learned
