@@ -337,7 +337,7 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
     opts = comp.CompoundingOptions(
         output_spacing=tuple(grid.spacing_mm), interpolation=cfg.baseline.interpolation,
         compounding=cfg.baseline.compounding, fill_holes=cfg.baseline.fill_holes,
-        hole_filling=(comp.HoleFillingElement(kind="GAUSSIAN", size=5, stdev=1.0, min_ratio=0.1),)
+        hole_filling=(comp.HoleFillingElement.gaussian_mm(float(min(grid.spacing_mm))),)
         if cfg.baseline.fill_holes else (), fixed_point=False,
     )
     cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=tuple(grid.spacing_mm), shape=tuple(grid.shape))

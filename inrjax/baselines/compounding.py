@@ -73,6 +73,16 @@ class HoleFillingElement:
     stick_length_limit: int = 9
     num_sticks: int = 1
 
+    @classmethod
+    def gaussian_mm(cls, spacing_mm: float, half_width_mm: float = 2.0, stdev_mm: float = 1.0,
+                    min_ratio: float = 0.1) -> "HoleFillingElement":
+        """A ``GAUSSIAN`` element sized in mm, so the same gaps fill at any output spacing
+        (PLUS sizes its kernels in voxels). At 1 mm spacing: size 5, stdev 1 voxel."""
+        if not spacing_mm > 0:
+            raise ValueError(f"spacing_mm must be positive, got {spacing_mm}")
+        return cls(kind="GAUSSIAN", size=2 * max(1, int(round(half_width_mm / spacing_mm))) + 1,
+                   stdev=stdev_mm / spacing_mm, min_ratio=min_ratio)
+
 
 @dataclasses.dataclass(frozen=True)
 class CompoundingOptions:

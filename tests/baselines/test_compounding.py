@@ -200,3 +200,20 @@ def test_options_from_plus_attributes():
     assert C.CompoundingOptions.from_plus({"OutputSpacing": "1 1 1", "Compounding": "OFF"}).compounding == "LATEST"
     with pytest.raises(ValueError, match="OutputSpacing"):
         C.CompoundingOptions.from_plus({})
+
+
+def test_hole_filling_sized_in_mm_fills_the_same_gap_at_any_spacing():
+    # Two known slabs 3 mm apart (a gap between exhale clusters): a kernel 2 mm either side
+    # bridges it at 1 mm and at 0.5 mm spacing; the same kernel in voxels (size 5) at 0.5 mm
+    # spacing reaches only 1 mm and leaves the gap's middle empty.
+    assert C.HoleFillingElement.gaussian_mm(1.0) == C.HoleFillingElement("GAUSSIAN", size=5, stdev=1.0, min_ratio=0.1)
+    for sp in (1.0, 0.5):
+        n = int(round(9.0 / sp))
+        z = (np.arange(n) + 0.5) * sp  # voxel centres, mm
+        vol = np.zeros((n, 5, 5), np.uint8)
+        vol[(z < 3.0) | (z > 6.0)] = 200
+        acc = (vol > 0).astype(np.uint16) * 256
+        mid = int(4.5 / sp)
+        assert C.fill_holes(vol, acc, [C.HoleFillingElement.gaussian_mm(sp)])[mid, 2, 2] == 200
+    voxels = C.fill_holes(vol, acc, [C.HoleFillingElement("GAUSSIAN", size=5, stdev=1.0, min_ratio=0.1)])
+    assert voxels[mid, 2, 2] == 0
