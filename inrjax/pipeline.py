@@ -341,6 +341,13 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
         if cfg.baseline.fill_holes else (), fixed_point=False,
     )
     cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=tuple(grid.spacing_mm), shape=tuple(grid.shape))
+    pixel = max(calibration.pixel_spacing_mm(sweep.geometry))
+    if pixel > 2.0 * min(grid.spacing_mm):
+        # Each frame pastes its pixels into the nearest voxels: on a grid much finer than the
+        # pixels most voxels stay empty and the hole filling's known fraction (min_ratio) fails
+        # (V1, 1.35 mm pixels: fine at 1 mm, volume -77 % at 0.5 mm).
+        log.warning("compounding on a %.3g mm grid, under half the frames' %.3g mm pixels: expect holes "
+                    "between frames and a fragmented baseline mesh", min(grid.spacing_mm), pixel)
     fan = calibration.fan_mask(sweep.geometry)
     masks = np.where(fan, (labels > 0).astype(np.float32), 0.0)
     res = comp.compound(masks, sweep.W_T_I, train_mask, opts, cgrid)
