@@ -35,6 +35,15 @@ MOTION_EXTRA = {
 }
 
 
+# Table I at 4x the `fast` preset's steps (a sensitivity check, not a preset): block -> command
+TABLE1_EXTRA = {
+    "table1_learned_steps4000": "python -m inrjax -m experiment=table1_learned train.steps=4000 "
+                                "hydra.sweep.dir=multirun/table1_learned_steps4000/s9",
+    "table1_steps4000": "python -m inrjax -m experiment=table1 train.steps=4000 "
+                        "hydra.sweep.dir=multirun/table1_steps4000/s9",
+}
+
+
 def newest_run(root: Path, experiment: str) -> Path | None:
     """The newest directory under ``root/experiment`` that holds finished jobs, if any."""
     base = root / experiment
@@ -66,6 +75,11 @@ def main(argv: list[str] | None = None) -> int:
         renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
         bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
         done.append(exp)
+    for name, command in TABLE1_EXTRA.items():  # every multirun under the folder
+        d = a.root / name
+        if d.exists() and any(d.rglob("metrics.json")):
+            tables.main(["table1", str(d), "--name", name, "--readme", str(a.readme), "--command", command])
+            done.append(name)
     if nc is not None:
         t1 = newest_run(a.root, "table1")
         tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
