@@ -21,8 +21,9 @@ from typing import Any, Iterable
 
 from experiments.results import Run, find_runs, table1_order
 
-METHODS = ("compounding", "inr")
-METHOD_NAMES = {"compounding": "no INR (compounding)", "inr": "with INR"}
+METHODS = ("compounding", "inr", "inr_ensemble")
+METHOD_NAMES = {"compounding": "no INR (compounding)", "inr": "with INR",
+                "inr_ensemble": "with INR, seed ensemble (mean probability of the seeds)"}
 SCAN_NAMES = {"breath_hold": "breath-hold button", "free": "free breathing"}
 # (metrics.json key, column title, format)
 COLUMNS = (
@@ -77,7 +78,7 @@ def paper_layout(runs: list[Run]) -> str:
     cells = table1_order(runs)
     header = ["", ""] + [f"{r.volunteer.upper()} {SCAN_NAMES.get(r.scan, r.scan)}" for r in cells]
     rows = []
-    for m in METHODS:
+    for m in (m for m in METHODS if any(r.method(m) for r in cells)):
         for key, name in (("laplacian_mean_mm", "mean"), ("laplacian_median_mm", "median")):
             rows.append([METHOD_NAMES[m], name] + [fmt(r.method(m), key, "{:.3f}") for r in cells])
     return markdown(header, rows)

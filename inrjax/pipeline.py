@@ -616,12 +616,17 @@ def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray
     """Mesh and score every method: ``{"methods": {"inr": ..., "compounding": ...}, "inr_seeds": [...]}``.
 
     ``inr_probs`` holds one ``[X, Y, Z]`` label probability per seed (the INR row is their mean).
+    With several seeds, ``inr_ensemble`` is the mesh of their mean probability (written as
+    ``mesh_ensemble``): the seeds are fitted anyway, and averaging them removes the bumps and
+    local widenings that differ from seed to seed.
     """
     inr_seeds = [mesh_and_score(cfg, out, "mesh" if i == 0 else None, fg, grid, truth_mesh, truth_diameter)
                  for i, fg in enumerate(inr_probs)]
     result: dict[str, Any] = {"methods": {"inr": seed_summary(inr_seeds)}}
     if len(inr_seeds) > 1:
         result["inr_seeds"] = inr_seeds
+        result["methods"]["inr_ensemble"] = mesh_and_score(cfg, out, "mesh_ensemble", np.mean(inr_probs, axis=0),
+                                                           grid, truth_mesh, truth_diameter)
     if compounded is not None:
         result["methods"]["compounding"] = mesh_and_score(cfg, out, "mesh_compounding", compounded, grid, truth_mesh,
                                                           truth_diameter, method=cfg.baseline.mesh_method)

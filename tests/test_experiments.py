@@ -63,12 +63,12 @@ def test_table1_multirun_gives_every_cell(table1_dir):
         with np.load(r.path / "selection.npz") as z:
             kept = z["train_mask"]
         assert kept.sum() == r.metrics["train_frames"] > 0
-        assert set(r.metrics["methods"]) == {"inr", "compounding"}
+        assert set(r.metrics["methods"]) == {"inr", "compounding", "inr_ensemble"}  # seeds: 3
     # breath-hold: every third kept frame trains
     hold = [r for r in runs if r.scan == "breath_hold"][0]
     assert hold.metrics["train_frames"] == int(np.ceil(hold.metrics["frames"] / 3))
     body = tables.table1(runs)
-    assert body.count("\n") == 1 + 2 * len(runs)  # header, rule, one row per (cell, method)
+    assert body.count("\n") == 1 + 3 * len(runs)  # header, rule, one row per (cell, method)
     for r in runs:  # the table shows what metrics.json holds, not retyped numbers
         v = r.method("inr").get("laplacian_mean_mm")
         assert v is None or f"{v:.3f}" in body

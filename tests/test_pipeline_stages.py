@@ -52,3 +52,29 @@ def test_plus_sequence_loads_as_unlabelled_sweep(shared_data):
     assert not weight.any() and info["labels"] is False
     with pytest.raises(ValueError, match="data.path"):
         pipeline.load_data(Config(data=DataConfig(kind="plus")))
+
+
+def test_seed_ensemble_meshes_the_mean_probability(tmp_path):
+    # Two seeds of a straight tube of radius 10 mm, one 1 mm too wide and one 1 mm too narrow
+    # (soft walls, 1 mm scale): their mean probability crosses 0.5 at the true wall, so the
+    # ensemble's volume is right where each seed's is off by about +-20 %.
+    from inrjax.mesh.cubes import marching_cubes
+    from inrjax.mesh import LabelVolume
+    from inrjax.sampling.grid import Grid
+
+    cfg = Config()
+    cfg.mesh.method = "cubes"
+    grid = Grid(origin_mm=(-16.0, 0.0, -16.0), spacing_mm=(0.5, 0.5, 0.5), shape=(65, 121, 65))
+    x, y, z = (np.arange(n) * 0.5 + o for n, o in zip(grid.shape, grid.origin_mm))
+    X, Y, Z = np.meshgrid(x, y, z, indexing="ij")
+    r = np.hypot(X, Z)
+    inside_y = (Y > 2.0) & (Y < 58.0)
+    prob = lambda radius: np.where(inside_y, 1 / (1 + np.exp((r - radius) / 0.5)), 0.0).astype(np.float32)  # noqa: E731
+    truth, _ = marching_cubes(LabelVolume(prob(10.0), np.array(grid.origin_mm), np.array(grid.spacing_mm), 1))
+    res = pipeline.score_methods(cfg, tmp_path, grid, [prob(11.0), prob(9.0)], None, truth, 20.0)
+    ens, seeds = res["methods"]["inr_ensemble"], res["inr_seeds"]
+    assert [round(s["volume_change"], 1) for s in seeds] == [0.2, -0.2]
+    assert abs(ens["volume_change"]) < 0.01 and abs(ens["diameter_error_mm"]) < 0.1
+    assert (tmp_path / "mesh_ensemble.ply").exists()
+    one = pipeline.score_methods(cfg, tmp_path / "one", grid, [prob(11.0)], None, truth, 20.0)
+    assert "inr_ensemble" not in one["methods"]
