@@ -53,6 +53,18 @@ def newest_run(root: Path, experiment: str) -> Path | None:
     return max(cands, key=lambda d: max(m.stat().st_mtime for m in d.rglob("metrics.json"))) if cands else None
 
 
+def extra_blocks(kind: str, blocks: dict[str, str], root: Path, readme: Path) -> list[str]:
+    """Write a ``kind`` table of every multirun under ``root/<block>`` (all, not the newest) into
+    the README block of that name, quoting its command; returns the blocks written."""
+    done = []
+    for name, command in blocks.items():
+        d = root / name
+        if d.exists() and any(d.rglob("metrics.json")):
+            tables.main([kind, str(d), "--name", name, "--readme", str(readme), "--command", command])
+            done.append(name)
+    return done
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--root", type=Path, default=Path("multirun"))
@@ -75,11 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
         bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
         done.append(exp)
-    for name, command in TABLE1_EXTRA.items():  # every multirun under the folder
-        d = a.root / name
-        if d.exists() and any(d.rglob("metrics.json")):
-            tables.main(["table1", str(d), "--name", name, "--readme", str(a.readme), "--command", command])
-            done.append(name)
+    done += extra_blocks("table1", TABLE1_EXTRA, a.root, a.readme)
     if nc is not None:
         t1 = newest_run(a.root, "table1")
         tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
@@ -96,11 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", "python -m inrjax -m experiment=motion_vs_gating"])
         motion.main([str(d), "--out", str(a.figures / "motion_vs_gating.png")])
         done.append("motion_vs_gating")
-    for name, command in MOTION_EXTRA.items():  # every multirun under the folder, not the newest
-        d = a.root / name
-        if d.exists() and any(d.rglob("metrics.json")):
-            tables.main(["motion_vs_gating", str(d), "--readme", str(a.readme), "--name", name, "--command", command])
-            done.append(name)
+    done += extra_blocks("motion_vs_gating", MOTION_EXTRA, a.root, a.readme)
     for exp in ABLATIONS:
         d = newest_run(a.root, exp)
         if d is None:

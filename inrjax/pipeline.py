@@ -334,20 +334,21 @@ def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_
     """Baseline: the training frames' aorta masks compounded into ``grid`` -> ``[X, Y, Z]`` in [0, 1]."""
     from inrjax.baselines import compounding as comp
 
+    finest = float(min(grid.spacing_mm))
     opts = comp.CompoundingOptions(
         output_spacing=tuple(grid.spacing_mm), interpolation=cfg.baseline.interpolation,
         compounding=cfg.baseline.compounding, fill_holes=cfg.baseline.fill_holes,
-        hole_filling=(comp.HoleFillingElement.gaussian_mm(float(min(grid.spacing_mm))),)
-        if cfg.baseline.fill_holes else (), fixed_point=False,
+        hole_filling=(comp.HoleFillingElement.gaussian_mm(finest),) if cfg.baseline.fill_holes else (),
+        fixed_point=False,
     )
     cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=tuple(grid.spacing_mm), shape=tuple(grid.shape))
     pixel = max(calibration.pixel_spacing_mm(sweep.geometry))
-    if pixel > 2.0 * min(grid.spacing_mm):
+    if pixel > 2.0 * finest:
         # Each frame pastes its pixels into the nearest voxels: on a grid much finer than the
         # pixels most voxels stay empty and the hole filling's known fraction (min_ratio) fails
         # (V1, 1.35 mm pixels: fine at 1 mm, volume -77 % at 0.5 mm).
         log.warning("compounding on a %.3g mm grid, under half the frames' %.3g mm pixels: expect holes "
-                    "between frames and a fragmented baseline mesh", min(grid.spacing_mm), pixel)
+                    "between frames and a fragmented baseline mesh", finest, pixel)
     fan = calibration.fan_mask(sweep.geometry)
     masks = np.where(fan, (labels > 0).astype(np.float32), 0.0)
     res = comp.compound(masks, sweep.W_T_I, train_mask, opts, cgrid)

@@ -98,37 +98,47 @@ def section(slicer: _Slicer, origin: np.ndarray, normal: np.ndarray, r_max: floa
     if best is None:
         return None
     _, poly, inside, loop = best
-    x, y = poly[:, 0], poly[:, 1]
-    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
-    area = 0.5 * cross.sum()
-    c2 = np.array([(x + np.roll(x, -1)) @ cross, (y + np.roll(y, -1)) @ cross]) / (6.0 * area)
+    area, c2, _ = polygon_moments(poly)
     diam = float(np.linalg.norm(poly[:, None] - poly[None], axis=-1).max())
     return {"centroid": origin + c2[0] * u + c2[1] * v, "diameter_mm": diam, "area_mm2": float(area),
             "contains": inside, "ellipse_major_mm": float(moment_ellipse_axes(loop)[0])}
+
+
+def polygon_moments(poly: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Area, area centroid and central area covariance of a simple polygon.
+
+    Written out (Green's theorem over the edges) because neither scipy nor trimesh gives the
+    second moments of a planar polygon.
+
+    Args:
+      poly: ``[K, 2]`` vertices, mm, either orientation.
+    Returns:
+      ``area`` (mm^2, signed: positive counter-clockwise), ``centroid [2]``, ``cov [2, 2]`` (mm^2).
+    """
+    x, y = poly[:, 0], poly[:, 1]
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cross = x * y1 - x1 * y
+    area = 0.5 * cross.sum()
+    c = np.array([((x + x1) * cross).sum(), ((y + y1) * cross).sum()]) / (6 * area)
+    sxx = ((x * x + x * x1 + x1 * x1) * cross).sum() / (12 * area) - c[0] * c[0]
+    syy = ((y * y + y * y1 + y1 * y1) * cross).sum() / (12 * area) - c[1] * c[1]
+    sxy = ((x * y1 + 2 * x * y + 2 * x1 * y1 + x1 * y) * cross).sum() / (24 * area) - c[0] * c[1]
+    return float(area), c, np.array([[sxx, sxy], [sxy, syy]])
 
 
 def moment_ellipse_axes(poly: np.ndarray) -> np.ndarray:
     """Major and minor axis (mm) of the ellipse with the area second moments of a polygon.
 
     A filled ellipse of semi-axes a >= b has central second moments a^2/4 and b^2/4 along its
-    axes, so the axes are 4 sqrt of the eigenvalues of the polygon's area covariance. Written
-    out (Green's theorem over the edges) because neither scipy nor trimesh gives the second
-    moments of a planar polygon.
+    axes, so the axes are 4 sqrt of the eigenvalues of the polygon's area covariance
+    (:func:`polygon_moments`).
 
     Args:
       poly: ``[K, 2]`` vertices of a simple polygon, mm, either orientation.
     Returns:
       ``[2]``: major, minor axis, mm.
     """
-    x, y = poly[:, 0], poly[:, 1]
-    x1, y1 = np.roll(x, -1), np.roll(y, -1)
-    cross = x * y1 - x1 * y
-    area = 0.5 * cross.sum()
-    cx, cy = ((x + x1) * cross).sum() / (6 * area), ((y + y1) * cross).sum() / (6 * area)
-    sxx = ((x * x + x * x1 + x1 * x1) * cross).sum() / (12 * area) - cx * cx
-    syy = ((y * y + y * y1 + y1 * y1) * cross).sum() / (12 * area) - cy * cy
-    sxy = ((x * y1 + 2 * x * y + 2 * x1 * y1 + x1 * y) * cross).sum() / (24 * area) - cx * cy
-    eig = np.linalg.eigvalsh(np.array([[sxx, sxy], [sxy, syy]]))
+    eig = np.linalg.eigvalsh(polygon_moments(poly)[2])
     return 4.0 * np.sqrt(np.clip(eig[::-1], 0.0, None))
 
 
