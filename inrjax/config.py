@@ -171,6 +171,8 @@ class BaselineConfig:
     """Conventional compounding of the same training frames' label masks ("no INR" column).
 
     mesh_method: how its volume is meshed (``cubes``, ``paper``); ``None``: as ``mesh.method``.
+    coarsen_to_pixels: on a sampling grid finer than half the frames' pixels, compound on a
+      coarser multiple of it and interpolate onto it (else the baseline breaks into pieces).
     """
 
     enabled: bool = True
@@ -178,6 +180,7 @@ class BaselineConfig:
     compounding: str = "MEAN"
     fill_holes: bool = True
     mesh_method: Optional[str] = None
+    coarsen_to_pixels: bool = True
 
 
 @dataclass

@@ -329,30 +329,52 @@ def truth_probability(truth: Truth, grid: Grid, covered: np.ndarray) -> np.ndarr
     return np.where(covered, prob, 0.0).astype(np.float32)
 
 
+def compounding_factors(grid_spacing_mm, pixel_mm: float) -> tuple[int, int, int]:
+    """Per-axis integer factors ``k`` so that ``k * spacing >= pixel / 2``: the coarsest
+    multiple of the sampling grid that is still no coarser than needed (1 where the grid is
+    already at least half a pixel)."""
+    return tuple(max(1, int(np.ceil(pixel_mm / (2.0 * s) - 1e-9))) for s in grid_spacing_mm)
+
+
 def compounded_probability(cfg: Config, sweep: Sweep, labels: np.ndarray, train_mask: np.ndarray,
                            grid: Grid) -> np.ndarray:
-    """Baseline: the training frames' aorta masks compounded into ``grid`` -> ``[X, Y, Z]`` in [0, 1]."""
+    """Baseline: the training frames' aorta masks compounded into ``grid`` -> ``[X, Y, Z]`` in [0, 1].
+
+    Each frame pastes its pixels into the nearest voxels, so on a grid much finer than the pixels
+    most voxels stay empty and hole filling cannot close the gaps (V1, 1.35 mm pixels: fine at
+    1 mm, volume -77 % at 0.5 mm). With ``baseline.coarsen_to_pixels`` the masks are compounded on
+    the coarsest integer multiple of ``grid`` that is no coarser than half a pixel (what a PLUS
+    user sets as output spacing) and the volume is interpolated trilinearly onto ``grid``.
+    """
+    from scipy import ndimage
+
     from inrjax.baselines import compounding as comp
 
-    finest = float(min(grid.spacing_mm))
+    pixel = max(calibration.pixel_spacing_mm(sweep.geometry))
+    factors = (compounding_factors(grid.spacing_mm, pixel) if cfg.baseline.coarsen_to_pixels else (1, 1, 1))
+    spacing = tuple(float(s * k) for s, k in zip(grid.spacing_mm, factors))
+    shape = tuple(int(np.ceil((n - 1) / k)) + 1 for n, k in zip(grid.shape, factors))
+    finest = float(min(spacing))
     opts = comp.CompoundingOptions(
-        output_spacing=tuple(grid.spacing_mm), interpolation=cfg.baseline.interpolation,
+        output_spacing=spacing, interpolation=cfg.baseline.interpolation,
         compounding=cfg.baseline.compounding, fill_holes=cfg.baseline.fill_holes,
         hole_filling=(comp.HoleFillingElement.gaussian_mm(finest),) if cfg.baseline.fill_holes else (),
         fixed_point=False,
     )
-    cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=tuple(grid.spacing_mm), shape=tuple(grid.shape))
-    pixel = max(calibration.pixel_spacing_mm(sweep.geometry))
     if pixel > 2.0 * finest:
-        # Each frame pastes its pixels into the nearest voxels: on a grid much finer than the
-        # pixels most voxels stay empty and the hole filling's known fraction (min_ratio) fails
-        # (V1, 1.35 mm pixels: fine at 1 mm, volume -77 % at 0.5 mm).
         log.warning("compounding on a %.3g mm grid, under half the frames' %.3g mm pixels: expect holes "
-                    "between frames and a fragmented baseline mesh", finest, pixel)
+                    "between frames and a fragmented baseline mesh (baseline.coarsen_to_pixels=true "
+                    "avoids it)", finest, pixel)
+    cgrid = comp.Grid(origin=tuple(grid.origin_mm), spacing=spacing, shape=shape)
     fan = calibration.fan_mask(sweep.geometry)
     masks = np.where(fan, (labels > 0).astype(np.float32), 0.0)
     res = comp.compound(masks, sweep.W_T_I, train_mask, opts, cgrid)
-    return np.asarray(res.volume, np.float32).transpose(2, 1, 0)
+    volume = np.asarray(res.volume, np.float32).transpose(2, 1, 0)
+    if factors == (1, 1, 1):
+        return volume
+    # Both grids share voxel (0, 0, 0); fine voxel i sits at coarse index i / k.
+    coords = np.meshgrid(*(np.arange(n) / k for n, k in zip(grid.shape, factors)), indexing="ij")
+    return ndimage.map_coordinates(volume, coords, order=1, mode="nearest").astype(np.float32)
 
 
 def truth_max_diameter(truth_mesh: Mesh) -> tuple[float | None, bool]:

@@ -48,3 +48,35 @@ def test_label_head_check_flags_a_fit_stuck_at_the_class_prior():
     assert stuck["label_collapsed"] and stuck["label_prior_ce"] == pytest.approx(prior)
     assert not label_head_check([{"ce": 0.2 * prior}], labels, train, sw, fan)["label_collapsed"]
     assert label_head_check([], labels, train, sw, fan) == {}
+
+
+def test_compounding_factors_keep_the_grid_at_least_half_a_pixel():
+    assert pipeline.compounding_factors((1.0, 1.0, 1.0), 1.35) == (1, 1, 1)
+    assert pipeline.compounding_factors((0.5, 0.5, 0.5), 1.35) == (2, 2, 2)  # -> 1.0 mm
+    assert pipeline.compounding_factors((0.3, 0.6, 0.675), 1.35) == (3, 2, 1)  # 0.9, 1.2, 0.675 mm
+
+
+def test_compounding_on_a_grid_finer_than_the_pixels_stays_whole():
+    """Frames 3.2 mm apart with 1.75 mm pixels on a 0.4 mm grid: pasted straight into the grid,
+    too few voxels are hit for hole filling to close the gaps and the tube falls apart; on the
+    coarser multiple (0.8 mm), interpolated back, it matches the analytic tube."""
+    import dataclasses
+
+    from inrjax.data.synthetic import tube_sweep
+    from inrjax.sampling.grid import Grid
+
+    sweep, tube = tube_sweep(num_frames=16, length_mm=48.0)
+    grid = Grid.covering((-16.0, 10.0, -58.0), (16.0, 38.0, -32.0), 0.4)
+    truth = tube.signed_distance(grid.voxel_centres(np.arange(grid.num_voxels)).reshape(grid.shape + (3,))) < 0
+
+    def dice(coarsen: bool) -> tuple[float, float]:
+        cfg = config_lib.Config()
+        cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, coarsen_to_pixels=coarsen))
+        prob = pipeline.compounded_probability(cfg, sweep, sweep.labels, np.ones(16, bool), grid)
+        assert prob.shape == grid.shape
+        pred = prob > 0.5
+        return 2 * (pred & truth).sum() / (pred.sum() + truth.sum()), pred.sum() / truth.sum()
+
+    d, vol = dice(True)
+    assert d > 0.95 and abs(vol - 1) < 0.05, (d, vol)
+    assert dice(False)[0] < 0.5  # the failure this avoids

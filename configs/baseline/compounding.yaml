@@ -4,4 +4,5 @@ enabled: true
 interpolation: LINEAR
 compounding: MEAN
 fill_holes: true
+coarsen_to_pixels: true  # grid finer than half a pixel: compound on a coarser multiple, interpolate onto it
 mesh_method: cubes  # marching cubes of its volume, the conventional way (null: as mesh.method)
