@@ -67,6 +67,7 @@ class TrainSchema:
     lr_final_factor: float = 0.1
     semantic_lambda: float = 1.0
     checkpoint_every: int = 1
+    slab_mm: float = 0.0
 
 
 @dataclass

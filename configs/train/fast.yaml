@@ -8,4 +8,5 @@ steps_per_chunk: 100
 lr: 1.0e-3
 lr_final_factor: 0.1
 semantic_lambda: 1.0
+slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
 checkpoint_every: 2

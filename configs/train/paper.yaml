@@ -7,4 +7,5 @@ steps_per_chunk: 1000
 lr: 1.0e-3
 lr_final_factor: 1.0
 semantic_lambda: 1.0
+slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
 checkpoint_every: 10

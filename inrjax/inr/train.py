@@ -49,6 +49,11 @@ class TrainConfig:
       lr_final_factor: cosine decay from ``lr`` to ``lr * lr_final_factor`` (1 = constant).
       semantic_lambda: weight of the cross-entropy term (paper: 1).
       checkpoint_every: checkpoint after this many chunks.
+      slab_mm: thickness (mm) of the slab each frame stands for: every training point is moved
+        off its frame's plane by a uniform random offset in ``[-slab/2, slab/2]`` along the
+        plane's normal (0: on the plane, the paper). A real probe's elevational beam is a few
+        mm thick; the offset also carries each frame's labels into the gaps between frames,
+        where the field is otherwise unconstrained.
     """
 
     batch: Literal["slice", "pixels"] = "pixels"
@@ -60,6 +65,7 @@ class TrainConfig:
     lr_final_factor: float = 1.0
     semantic_lambda: float = 1.0
     checkpoint_every: int = 1
+    slab_mm: float = 0.0
 
 
 @flax.struct.dataclass
@@ -214,13 +220,27 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         v = v.astype(jnp.float32)[..., None]
         return T[..., :3, 0] * u + T[..., :3, 1] * v + T[..., :3, 3]
 
+    def off_plane(T: jnp.ndarray, world: jnp.ndarray, key: jax.Array) -> jnp.ndarray:
+        """``world [B, 3]`` moved along the normals of frames ``T [B, 4, 4]`` (or one ``[4, 4]``) by
+        ``U(-slab/2, slab/2)`` mm each.
+
+        The normal is taken from the in-plane columns, so a calibration that scales the
+        out-of-plane column (PLUS) does not scale the offset.
+        """
+        if train_cfg.slab_mm <= 0:
+            return world
+        n = jnp.cross(T[..., :3, 0], T[..., :3, 1])
+        n = n / jnp.linalg.norm(n, axis=-1, keepdims=True)
+        e = (jax.random.uniform(key, world.shape[:-1] + (1,)) - 0.5) * train_cfg.slab_mm
+        return world + n * e
+
     def to_unit(params, data: FitData, world: jnp.ndarray, sid: jnp.ndarray) -> jnp.ndarray:
         """World mm ``[B, 3]`` of frames ``sid [B]`` -> [-1, 1]^3, breathing-corrected with motion."""
         if motion is not None:
             world = world - motion_lib.shift_mm(params["motion"], data.breath_mm[sid], sid)
         return normalise(world, data.center_mm, data.half_extent_mm)
 
-    def slice_batch(data: FitData, sid: jnp.ndarray):
+    def slice_batch(data: FitData, sid: jnp.ndarray, key: jax.Array):
         """All (or the first ``pixels_per_slice`` tabled) pixels of slice ``sid``, one pose."""
         frame, label = data.frames[sid].reshape(-1), data.labels[sid].reshape(-1)
         if pixels_per_slice is None:
@@ -229,6 +249,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             pix = data.pixel_table[:pixels_per_slice]
             pw = (jnp.arange(pixels_per_slice) < data.num_pixels).astype(jnp.float32)
         world = to_world(data.W_T_I[sid], pix % w, pix // w)
+        world = off_plane(data.W_T_I[sid], world, key)
         sw = jnp.broadcast_to(data.semantic_weight[sid], pix.shape)
         return world, jnp.broadcast_to(sid, pix.shape), frame[pix], label[pix], pw, sw
 
@@ -243,7 +264,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         j = jnp.minimum(j, data.num_pixels - 1)
         sid, pix = data.slice_table[i], data.pixel_table[j]
         v, u = pix // w, pix % w
-        world = to_world(data.W_T_I[sid], u, v)
+        world = off_plane(data.W_T_I[sid], to_world(data.W_T_I[sid], u, v), jax.random.fold_in(k, 2))
         return (world, sid, data.frames[sid, v, u], data.labels[sid, v, u], jnp.ones(b, jnp.float32),
                 data.semantic_weight[sid])
 
@@ -292,7 +313,8 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             zero = jnp.zeros((), jnp.float32)
             return s, {"loss": zero, "mse": zero, "ce": zero}
 
-        state, m = jax.lax.cond(active, lambda s: update(s, data, hyper, slice_batch(data, sid)), skip, state)
+        key = jax.random.fold_in(state.key, state.step)
+        state, m = jax.lax.cond(active, lambda s: update(s, data, hyper, slice_batch(data, sid, key)), skip, state)
         return state.replace(step=state.step + 1), {**m, "active": active.astype(jnp.float32)}
 
     def pixel_step(state: FitState, data: FitData, hyper: Hyper):
