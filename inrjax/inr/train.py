@@ -141,6 +141,21 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
     return optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(scale))
 
 
+def off_plane(T: jnp.ndarray, world: jnp.ndarray, key: jax.Array, slab_mm: float) -> jnp.ndarray:
+    """``world [B, 3]`` (mm) moved along the normals of frames ``T [B, 4, 4]`` (or one ``[4, 4]``)
+    by ``U(-slab/2, slab/2)`` mm each; unchanged for ``slab_mm <= 0``.
+
+    The normal is taken from the in-plane columns, so a calibration that scales the
+    out-of-plane column (PLUS) does not scale the offset.
+    """
+    if slab_mm <= 0:
+        return world
+    n = jnp.cross(T[..., :3, 0], T[..., :3, 1])
+    n = n / jnp.linalg.norm(n, axis=-1, keepdims=True)
+    e = (jax.random.uniform(key, world.shape[:-1] + (1,)) - 0.5) * slab_mm
+    return world + n * e
+
+
 def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int],
              pixels_per_slice: int | None = None, motion: motion_lib.MotionConfig | None = None) -> Fit:
     """Build the pure functions of one fit.
@@ -220,20 +235,6 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         v = v.astype(jnp.float32)[..., None]
         return T[..., :3, 0] * u + T[..., :3, 1] * v + T[..., :3, 3]
 
-    def off_plane(T: jnp.ndarray, world: jnp.ndarray, key: jax.Array) -> jnp.ndarray:
-        """``world [B, 3]`` moved along the normals of frames ``T [B, 4, 4]`` (or one ``[4, 4]``) by
-        ``U(-slab/2, slab/2)`` mm each.
-
-        The normal is taken from the in-plane columns, so a calibration that scales the
-        out-of-plane column (PLUS) does not scale the offset.
-        """
-        if train_cfg.slab_mm <= 0:
-            return world
-        n = jnp.cross(T[..., :3, 0], T[..., :3, 1])
-        n = n / jnp.linalg.norm(n, axis=-1, keepdims=True)
-        e = (jax.random.uniform(key, world.shape[:-1] + (1,)) - 0.5) * train_cfg.slab_mm
-        return world + n * e
-
     def to_unit(params, data: FitData, world: jnp.ndarray, sid: jnp.ndarray) -> jnp.ndarray:
         """World mm ``[B, 3]`` of frames ``sid [B]`` -> [-1, 1]^3, breathing-corrected with motion."""
         if motion is not None:
@@ -249,7 +250,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             pix = data.pixel_table[:pixels_per_slice]
             pw = (jnp.arange(pixels_per_slice) < data.num_pixels).astype(jnp.float32)
         world = to_world(data.W_T_I[sid], pix % w, pix // w)
-        world = off_plane(data.W_T_I[sid], world, key)
+        world = off_plane(data.W_T_I[sid], world, key, train_cfg.slab_mm)
         sw = jnp.broadcast_to(data.semantic_weight[sid], pix.shape)
         return world, jnp.broadcast_to(sid, pix.shape), frame[pix], label[pix], pw, sw
 
@@ -264,7 +265,8 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         j = jnp.minimum(j, data.num_pixels - 1)
         sid, pix = data.slice_table[i], data.pixel_table[j]
         v, u = pix // w, pix % w
-        world = off_plane(data.W_T_I[sid], to_world(data.W_T_I[sid], u, v), jax.random.fold_in(k, 2))
+        world = off_plane(data.W_T_I[sid], to_world(data.W_T_I[sid], u, v), jax.random.fold_in(k, 2),
+                          train_cfg.slab_mm)
         return (world, sid, data.frames[sid, v, u], data.labels[sid, v, u], jnp.ones(b, jnp.float32),
                 data.semantic_weight[sid])
 

@@ -24,11 +24,11 @@ def _sweeps():
     return a, b
 
 
-@pytest.mark.parametrize("batch", ["pixels", "slice"])
-def test_compiles_once_and_learns(batch):
+@pytest.mark.parametrize("batch,slab_mm", [("pixels", 0.0), ("slice", 0.0), ("pixels", 3.0), ("slice", 3.0)])
+def test_compiles_once_and_learns(batch, slab_mm):
     sweep, _ = _sweeps()
     data = make_fit_data(sweep)
-    tc = TrainConfig(batch=batch, batch_size=256, steps=60, epochs=6, steps_per_chunk=20)
+    tc = TrainConfig(batch=batch, batch_size=256, steps=60, epochs=6, steps_per_chunk=20, slab_mm=slab_mm)
     fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape)
     before = train_lib.TRACE_COUNT["run_chunk"]
     state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc), progress=False)
@@ -63,6 +63,21 @@ def test_cohort_equals_separate_fits(batch):
     for v in range(2):
         got = jax.tree.map(lambda x: x[v], st.params)
         jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=2e-4, atol=2e-5), got, singles[v])
+
+
+def test_off_plane_offsets_lie_along_the_normal_within_the_slab():
+    sweep, _ = tube_sweep(num_frames=5, length_mm=20.0, geometry=default_geometry(20, 20))
+    T = jnp.asarray(sweep.W_T_I, jnp.float32)
+    T = T.at[:, :3, 2].multiply(7.0)  # a calibration that scales the out-of-plane column
+    world = jnp.asarray(np.random.default_rng(0).normal(size=(5, 4000, 3)) * 30, jnp.float32)
+    moved = train_lib.off_plane(T[:, None], world, jax.random.PRNGKey(1), 4.0)
+    d = np.asarray(moved - world, np.float64)
+    normal = np.asarray(sweep.W_T_I[:, :3, 2])[:, None, :]  # unit: the tube sweep's frames are rigid
+    e = (d * normal).sum(-1)
+    np.testing.assert_allclose(np.linalg.norm(d - e[..., None] * normal, axis=-1), 0.0, atol=1e-4)
+    assert np.abs(e).max() <= 2.0 + 1e-5
+    assert abs(e.mean()) < 0.05 and np.std(e) == pytest.approx(4.0 / np.sqrt(12.0), rel=0.03)  # uniform
+    assert train_lib.off_plane(T[:, None], world, jax.random.PRNGKey(1), 0.0) is world
 
 
 def test_bad_schedule_is_refused():
