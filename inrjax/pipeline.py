@@ -29,6 +29,7 @@ from inrjax.io import volumes
 from inrjax.io.atomic import write_npz
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
+from inrjax.metrics.agreement import MIN_AGREEMENT_DICE, seed_agreement_dice
 from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.grid import Grid, sample_field
 from inrjax.types import Mesh, Sweep
@@ -641,13 +642,19 @@ def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray
     ``inr_probs`` holds one ``[X, Y, Z]`` label probability per seed (the INR row is their mean).
     With several seeds, ``inr_ensemble`` is the mesh of their mean probability (written as
     ``mesh_ensemble``): the seeds are fitted anyway, and averaging them removes the bumps and
-    local widenings that differ from seed to seed.
+    local widenings that differ from seed to seed; ``seed_agreement_dice`` (per seed) and
+    ``seed_agreement_min`` say how well each seed agrees with their mean, with no truth needed.
     """
     inr_seeds = [mesh_and_score(cfg, out, "mesh" if i == 0 else None, fg, grid, truth_mesh, truth_diameter)
                  for i, fg in enumerate(inr_probs)]
     result: dict[str, Any] = {"methods": {"inr": seed_summary(inr_seeds)}}
     if len(inr_seeds) > 1:
         result["inr_seeds"] = inr_seeds
+        agree = seed_agreement_dice(inr_probs)
+        result.update(seed_agreement_dice=agree.tolist(), seed_agreement_min=float(agree.min()))
+        for i in np.flatnonzero(agree < MIN_AGREEMENT_DICE):
+            log.warning("seed %d disagrees with the others: Dice %.3f with the seeds' mean (under %.2f); "
+                        "its mesh may have lost part of the vessel", i, agree[i], MIN_AGREEMENT_DICE)
         result["methods"]["inr_ensemble"] = mesh_and_score(cfg, out, "mesh_ensemble", np.mean(inr_probs, axis=0),
                                                            grid, truth_mesh, truth_diameter)
     if compounded is not None:

@@ -76,5 +76,7 @@ def test_seed_ensemble_meshes_the_mean_probability(tmp_path):
     assert [round(s["volume_change"], 1) for s in seeds] == [0.2, -0.2]
     assert abs(ens["volume_change"]) < 0.01 and abs(ens["diameter_error_mm"]) < 0.1
     assert (tmp_path / "mesh_ensemble.ply").exists()
+    # Areas 121 and 81 against the mean's 100 (pi r^2 units): Dice 2*100/221 and 2*81/181.
+    np.testing.assert_allclose(res["seed_agreement_dice"], [200 / 221, 162 / 181], atol=0.01)
     one = pipeline.score_methods(cfg, tmp_path / "one", grid, [prob(11.0)], None, truth, 20.0)
     assert "inr_ensemble" not in one["methods"]

@@ -1,0 +1,34 @@
+"""Agreement between a job's fit seeds: a check that needs no ground truth (real sweeps).
+
+A fit can fail in a way the training loss does not show: between the exhale clusters the kept
+frames leave gaps of several mm along the vessel where the field is unconstrained, and one seed
+in three of the `fast` preset let the label collapse there (V2, perfect masks: that seed's
+Dice with the seeds' mean 0.93, the others' 0.98-0.99).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+# Below this Dice with the seeds' mean a seed is reported as disagreeing (module docstring).
+MIN_AGREEMENT_DICE = 0.95
+
+
+def seed_agreement_dice(probs: Sequence[np.ndarray], level: float = 0.5) -> np.ndarray:
+    """``[S]`` Dice of each seed's ``prob > level`` with the seeds' mean probability's.
+
+    Args:
+      probs: ``S >= 2`` label probabilities of the same grid, each ``[X, Y, Z]`` in [0, 1].
+    """
+    if len(probs) < 2:
+        raise ValueError(f"seed_agreement_dice: needs at least 2 seeds, got {len(probs)}")
+    stack = np.stack(probs)
+    mean = stack.mean(0) > level
+    out = []
+    for p in stack:
+        b = p > level
+        denom = b.sum() + mean.sum()
+        out.append(2.0 * (b & mean).sum() / denom if denom else 1.0)
+    return np.asarray(out, np.float64)
