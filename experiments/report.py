@@ -17,10 +17,11 @@ from experiments import tables
 from experiments.figures import ablations, bars, motion, renders, trajectory
 
 TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
-# experiments with a table and no figure: name -> experiments.tables kind
-TABLE_ONLY = {"perfect_masks": "table1", "select_encoding": "selection"}
+# experiments with a table and no figure: name -> experiments.tables kind and its options
+TABLE_ONLY = {"perfect_masks": ["table1"], "select_encoding": ["selection"],
+              "select_slab": ["selection", "--key", "train.slab_mm"]}
 ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh",
-             "ablate_budget")
+             "ablate_budget", "ablate_slab")
 
 
 # motion_vs_gating variants: README block (= multirun folder) -> the command that made them
@@ -114,12 +115,12 @@ def main(argv: list[str] | None = None) -> int:
                      "--command", f"python -m inrjax -m experiment={exp}"])
         ablations.main([str(d), "--out", str(a.figures / f"{exp}.png")])
         done.append(exp)
-    for exp, kind in TABLE_ONLY.items():
+    for exp, (kind, *options) in TABLE_ONLY.items():
         d = newest_run(a.root, exp)
         if d is None:
             skipped.append(exp)
             continue
-        tables.main([kind, str(d), "--name", exp, "--readme", str(a.readme),
+        tables.main([kind, str(d), *options, "--name", exp, "--readme", str(a.readme),
                      "--command", f"python -m inrjax -m experiment={exp}"])
         done.append(exp)
     print(f"\nreport: wrote {', '.join(done) or 'nothing'}; not run yet: {', '.join(skipped) or 'none'}")

@@ -288,7 +288,7 @@ def ablation_table(runs: list[Run]) -> str:
     """One row per job of an ablation multirun: the swept values, then INR metrics (seed mean ± std)."""
     keys = swept_keys(runs)
     header = keys + ["train frames", "seeds", "meshes (INR / compounding)"] + [c[1] for c in COLUMNS] + [
-        "compounding roughness mean (mm)"]
+        "compounding roughness mean (mm)", "compounding ASSD (mm)"]
     rows = []
     for r in runs:
         inr = r.method("inr")
@@ -296,7 +296,8 @@ def ablation_table(runs: list[Run]) -> str:
         rows.append([str(r.override(k)) for k in keys]
                     + [str(r.metrics.get("train_frames")), str(inr.get("seeds", 1)), meshes]
                     + [fmt(inr, k, s) for k, _, s in COLUMNS]
-                    + [fmt(r.method("compounding"), "laplacian_mean_mm", "{:.3f}")])
+                    + [fmt(r.method("compounding"), "laplacian_mean_mm", "{:.3f}"),
+                       fmt(r.method("compounding"), "assd_mm", "{:.2f}")])
     return markdown(header, rows)
 
 
