@@ -30,6 +30,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import jax  # noqa: E402
+import numpy as np  # noqa: E402
 
 import common  # noqa: E402
 from inrjax.inr.data import make_fit_data  # noqa: E402
@@ -60,6 +61,7 @@ def preset(name: str, args, num_slots: int):
 def run(name: str, args, sweep, train_mask, held) -> dict:
     from inrjax.pipeline import evaluate_holdout
 
+    print(f"  {name:10s} building and compiling", flush=True)  # a stall shows where it is
     data = make_fit_data(sweep, train_mask=train_mask)
     model, train, fan_only = preset(name, args, sweep.num_frames)
     fit = make_fit(model, train, sweep.num_frames, sweep.image_shape,
@@ -92,6 +94,8 @@ def run(name: str, args, sweep, train_mask, held) -> dict:
            "batch": fit.samples_per_step, "compile_s_first_chunk": compile_s, "fit_s": fit_s,
            "reached": reached is not None, "time_to_quality_s": reached["fit_s"] if reached else None,
            "steps": reached["steps"] if reached else None, **q}
+    held = held & (np.cumsum(held) <= args.holdout_frames)
+    print(f"  {name:10s} held-out evaluation on {int(held.sum())} frames", flush=True)
     out.update(evaluate_holdout(fit.apply, state, sweep, held))
     return out
 
@@ -110,6 +114,7 @@ def main() -> None:
     ap.add_argument("--lr", type=float, default=1e-4, help="Adam lr of every preset")
     ap.add_argument("--target-mm", type=float, default=0.5)
     ap.add_argument("--max-s", type=float, default=60.0, help="give a preset up after this much fit time")
+    ap.add_argument("--holdout-frames", type=int, default=8, help="held-out frames evaluated after each preset")
     ap.add_argument("--json")
     args = ap.parse_args()
     sweep, _ = common.paper_sweep(args.frames, args.px)
