@@ -67,7 +67,7 @@ class TrainSchema:
     lr_final_factor: float = 0.1
     semantic_lambda: float = 1.0
     checkpoint_every: int = 1
-    slab_mm: float = 0.0
+    slab_mm: float = 2.0  # the `fast` preset's (configs/train/fast.yaml); the paper's is 0
 
 
 @dataclass

@@ -8,5 +8,7 @@ steps_per_chunk: 100
 lr: 1.0e-3
 lr_final_factor: 0.1
 semantic_lambda: 1.0
-slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
+# Each frame stands for a 2 mm slab: training points spread +-1 mm along the frame normal. Chosen on
+# the tuning volunteers r1-r3 (experiment=select_slab: mean INR ASSD 0.59 mm at 0 -> 0.44 at 2 mm).
+slab_mm: 2.0
 checkpoint_every: 2
