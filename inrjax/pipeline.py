@@ -31,7 +31,7 @@ from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.metrics.agreement import MIN_AGREEMENT_DICE, seed_agreement_dice
 from inrjax.sampling.coverage import coverage_mask
-from inrjax.sampling.grid import Grid, sample_field
+from inrjax.sampling.grid import Grid, evaluate_points, sample_field
 from inrjax.types import Mesh, Sweep
 
 log = logging.getLogger(__name__)
@@ -257,7 +257,7 @@ def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray,
     W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.params)
     pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
     p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)
-    ip, logits = jax.device_get(jax.jit(fit_apply)(state.params, p.astype(np.float32)))
+    ip, logits = evaluate_points(fit_apply, state.params, p)
     target = sweep.frames[mask][:, fan].reshape(-1)
     mse = float(np.mean((ip - target) ** 2))
     lab = sweep.labels[mask][:, fan].reshape(-1) > 0

@@ -77,6 +77,33 @@ def make_evaluator(apply: Callable, chunk: int = 65536):
     return evaluate
 
 
+@functools.lru_cache(maxsize=8)
+def _point_evaluator(apply: Callable):
+    return jax.jit(apply)
+
+
+def evaluate_points(apply: Callable, params, points_unit: np.ndarray, chunk: int = 65536):
+    """The field at arbitrary points ``[K, 3]`` (already in [-1, 1]^3), ``chunk`` at a time.
+
+    Every call compiles for the one shape ``[chunk, 3]`` (the last chunk is padded), so any
+    number of points costs one compile and bounded device memory.
+
+    Returns:
+      ``(intensity [K] float32, logits [K, M] float32)``.
+    """
+    evaluate = _point_evaluator(apply)
+    pts = np.asarray(points_unit, np.float32)
+    n = len(pts)
+    its, lgs = [], []
+    for start in range(0, n, chunk):
+        part = pts[start:start + chunk]
+        padded = np.pad(part, ((0, chunk - len(part)), (0, 0)))
+        it, lg = jax.device_get(evaluate(params, padded))
+        its.append(np.asarray(it[: len(part)], np.float32))
+        lgs.append(np.asarray(lg[: len(part)], np.float32))
+    return np.concatenate(its), np.concatenate(lgs)
+
+
 def sample_field(apply: Callable, params, center_mm, half_extent_mm, grid: Grid, chunk: int = 65536):
     """Evaluate the field at every voxel centre of ``grid``.
 

@@ -8,7 +8,7 @@ import pytest
 
 from inrjax.inr.siren import ModelConfig, make_field
 from inrjax.io.volumes import read_volume, write_volume
-from inrjax.sampling.grid import Grid, sample_field
+from inrjax.sampling.grid import Grid, evaluate_points, sample_field
 
 
 def test_chunked_sampling_matches_direct():
@@ -23,6 +23,17 @@ def test_chunked_sampling_matches_direct():
     np.testing.assert_allclose(intensity.reshape(-1), ip, atol=1e-5)
     np.testing.assert_allclose(probs.reshape(-1, 3), jax.nn.softmax(logits), atol=1e-5)
     np.testing.assert_allclose(probs.sum(-1), 1.0, atol=1e-5)
+
+
+def test_point_evaluation_in_padded_chunks_matches_direct():
+    init, apply = make_field(ModelConfig(num_freqs=2, depth=2, width=16, num_classes=3))
+    params = init(jax.random.PRNGKey(0))
+    pts = np.random.default_rng(0).uniform(-1, 1, (100, 3)).astype(np.float32)
+    ip, logits = evaluate_points(apply, params, pts, chunk=37)  # 37 + 37 + 26 (padded)
+    want_ip, want_logits = apply(params, pts)
+    assert ip.shape == (100,) and logits.shape == (100, 3)
+    np.testing.assert_allclose(ip, want_ip, atol=1e-5)
+    np.testing.assert_allclose(logits, want_logits, atol=1e-5)
 
 
 def test_covering_grid_spans_box():
