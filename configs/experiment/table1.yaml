@@ -12,15 +12,15 @@
 #
 # Three fit seeds per job (seeds: 3, vmapped in one program): one fit's maximum diameter moves
 #   by ~0.6 mm (sd) between seeds, so the tables give seed mean +- sd.
-# Runtime (2 shared CPU cores, fast preset, seeds 3): 7.4 min of job time for the 4 jobs with
-#   the sweeps cached; simulating them first adds about 4 min (2026-12-14, commit b47a383).
+# Runtime (2 shared CPU cores, fast preset, seeds 3): 8.6 min for the 4 jobs, simulating the
+#   sweeps first included (2026-12-15, commit 78ba867).
 # Sweeps: 84 mm over the whole aneurysm (configs/config.yaml; breath-hold 140 s).
-# Expected (that run; experiments/README.md has the whole table): Laplacian roughness mean,
-#   compounding -> INR, 0.358 -> 0.307 (V1 breath-hold), 0.324 -> 0.292 (V1 free),
-#   0.358 -> 0.327 (V2 breath-hold), 0.332 -> 0.281 mm (V2 free); INR ASSD 0.42-0.62 mm (compounding
-#   0.41-0.55), Dice 0.95-0.98, volume change -0.4 to +2.4 %; maximum diameter +1.9 to +3.3 mm
-#   over the truth (compounding +1.1 to +4.5); read by moment ellipses +0.9 to +2.9 mm
-#   (compounding +0.2 to +2.6).
+# Expected (that run, 2 mm slabs; experiments/README.md has the whole table): Laplacian
+#   roughness mean, compounding -> INR, 0.358 -> 0.295 (V1 breath-hold), 0.324 -> 0.273 (V1
+#   free), 0.358 -> 0.317 (V2 breath-hold), 0.332 -> 0.267 mm (V2 free); INR ASSD 0.38, 0.43,
+#   0.48, 0.52 mm (compounding 0.41, 0.51, 0.45, 0.55), Dice 0.96-0.98, volume change +0.4 to
+#   +2.9 %; maximum diameter +1.2 to +3.0 mm over the truth (compounding +1.1 to +4.5); read by
+#   moment ellipses +0.6 to +2.5 mm (compounding +0.2 to +2.6).
 # The paper's schedule on the GPU: experiment=table1_paper.
 defaults:
   - override /mesh: paper
