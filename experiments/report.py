@@ -39,9 +39,9 @@ MOTION_EXTRA = {
 # Table I at 4x the `fast` preset's steps (a sensitivity check, not a preset): block -> command
 TABLE1_EXTRA = {
     "table1_learned_steps4000": "python -m inrjax -m experiment=table1_learned train.steps=4000 "
-                                "hydra.sweep.dir=multirun/table1_learned_steps4000/s9",
+                                "train.slab_mm=0 hydra.sweep.dir=multirun/table1_learned_steps4000/s9",
     "table1_steps4000": "python -m inrjax -m experiment=table1 train.steps=4000 "
-                        "hydra.sweep.dir=multirun/table1_steps4000/s9",
+                        "train.slab_mm=0 hydra.sweep.dir=multirun/table1_steps4000/s9",
 }
 
 
