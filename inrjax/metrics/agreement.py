@@ -1,9 +1,9 @@
 """Agreement between a job's fit seeds: a check that needs no ground truth (real sweeps).
 
 A fit can fail in a way the training loss does not show: between the exhale clusters the kept
-frames leave gaps of several mm along the vessel where the field is unconstrained, and one seed
-in three of the `fast` preset let the label collapse there (V2, perfect masks: that seed's
-Dice with the seeds' mean 0.93, the others' 0.98-0.99).
+frames leave gaps of several mm along the vessel where a field trained on planes is
+unconstrained, and one seed in three of the `fast` preset on planes let the label collapse
+there (V2, perfect masks: that seed's Dice with the seeds' mean 0.93, the others' 0.98-0.99).
 """
 
 from __future__ import annotations

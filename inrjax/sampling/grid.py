@@ -92,8 +92,10 @@ def evaluate_points(apply: Callable, params, points_unit: np.ndarray, chunk: int
       ``(intensity [K] float32, logits [K, M] float32)``.
     """
     evaluate = _point_evaluator(apply)
-    pts = np.asarray(points_unit, np.float32)
+    pts = np.asarray(points_unit, np.float32).reshape(-1, 3)
     n = len(pts)
+    if n == 0:
+        raise ValueError("evaluate_points: no points")
     its, lgs = [], []
     for start in range(0, n, chunk):
         part = pts[start:start + chunk]
