@@ -5,12 +5,12 @@
 #   python -m inrjax -m experiment=table1_learned
 #   python -m experiments.tables table1 multirun/table1_learned/<date>/<time> --name table1_learned --readme experiments/README.md
 #
-# Runtime (2 shared CPU cores, fast preset, seeds 3, 2026-12-15): 11.8 min of job time for the
-#   4 jobs, the learned segmenter's sweeps simulated in them. Measured (that run): INR roughness
-#   below compounding's and volume within 5 % in 4/4 cells; INR ASSD no worse in 2/4 (V1 0.26 vs
-#   0.28 breath-hold, 0.41 vs 0.42 mm free; V2 0.25 vs 0.24, 0.46 vs 0.34 mm); maximum diameter
-#   +1.1 to +1.5 mm (compounding +1.0 to +2.2); read by moment ellipses +0.67 to +1.02 mm
-#   (compounding +0.28 to +1.44).
+# Runtime (2 shared CPU cores, fast preset, seeds 3, 2026-12-15): 8.2 min for the 4 jobs, the
+#   learned segmenter's sweeps simulated in them. Measured (2 mm slabs, commit 78ba867): INR
+#   roughness below compounding's and volume within 5 % in 4/4 cells; INR ASSD no worse in 2/4
+#   (V1 0.27 vs 0.28 breath-hold, 0.35 vs 0.42 mm free; V2 0.26 +- 0.03 vs 0.24 and 0.344 +- 0.02
+#   vs 0.341 mm, within the seed spread); maximum diameter +1.3 to +1.5 mm (compounding +1.0 to
+#   +2.2); read by moment ellipses +0.7 to +0.9 mm (compounding +0.3 to +1.4).
 defaults:
   - override /mesh: paper
 experiment: table1_learned
