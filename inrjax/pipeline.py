@@ -650,12 +650,13 @@ def score_methods(cfg: Config, out: Path, grid: Grid, inr_probs: list[np.ndarray
     result: dict[str, Any] = {"methods": {"inr": seed_summary(inr_seeds)}}
     if len(inr_seeds) > 1:
         result["inr_seeds"] = inr_seeds
-        agree = seed_agreement_dice(inr_probs)
+        mean_prob = np.mean(inr_probs, axis=0)
+        agree = seed_agreement_dice(inr_probs, mean_prob=mean_prob)
         result.update(seed_agreement_dice=agree.tolist(), seed_agreement_min=float(agree.min()))
         for i in np.flatnonzero(agree < MIN_AGREEMENT_DICE):
             log.warning("seed %d disagrees with the others: Dice %.3f with the seeds' mean (under %.2f); "
                         "its mesh may have lost part of the vessel", i, agree[i], MIN_AGREEMENT_DICE)
-        result["methods"]["inr_ensemble"] = mesh_and_score(cfg, out, "mesh_ensemble", np.mean(inr_probs, axis=0),
+        result["methods"]["inr_ensemble"] = mesh_and_score(cfg, out, "mesh_ensemble", mean_prob,
                                                            grid, truth_mesh, truth_diameter)
     if compounded is not None:
         result["methods"]["compounding"] = mesh_and_score(cfg, out, "mesh_compounding", compounded, grid, truth_mesh,

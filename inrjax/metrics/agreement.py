@@ -16,19 +16,21 @@ import numpy as np
 MIN_AGREEMENT_DICE = 0.95
 
 
-def seed_agreement_dice(probs: Sequence[np.ndarray], level: float = 0.5) -> np.ndarray:
+def seed_agreement_dice(probs: Sequence[np.ndarray], level: float = 0.5,
+                        mean_prob: np.ndarray | None = None) -> np.ndarray:
     """``[S]`` Dice of each seed's ``prob > level`` with the seeds' mean probability's.
 
     Args:
       probs: ``S >= 2`` label probabilities of the same grid, each ``[X, Y, Z]`` in [0, 1].
+      mean_prob: their mean ``[X, Y, Z]``, where the caller has it already (the ensemble mesh).
     """
     if len(probs) < 2:
         raise ValueError(f"seed_agreement_dice: needs at least 2 seeds, got {len(probs)}")
-    stack = np.stack(probs)
-    mean = stack.mean(0) > level
+    mean = (np.mean(probs, axis=0) if mean_prob is None else mean_prob) > level
+    mean_count = mean.sum()
     out = []
-    for p in stack:
+    for p in probs:
         b = p > level
-        denom = b.sum() + mean.sum()
+        denom = b.sum() + mean_count
         out.append(2.0 * (b & mean).sum() / denom if denom else 1.0)
     return np.asarray(out, np.float64)
