@@ -19,6 +19,13 @@ want fit_accuracy && run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --n
   --acc-frames 48 --acc-px 128 --json "$OUT/fit_accuracy.json"
 want time_to_quality && run time_to_quality ${LIM_TQ:-100} bench/time_to_quality.py --frames 300 --px 256 --presets paperfan,px16k,px16k_bf16,fast16k \
   --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
+# issue 4: robot-loop frame time against physics substeps (dt) and solver iterations; issue 3: one
+# frame per volunteer per call (the robot loop's granularity), 256 px and the loop's 128 px
+want sim_substeps && run sim_substeps ${LIM_SS:-200} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
+  --host-loop off --timesteps 0.002 0.004 0.005 0.01
+want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
+  --host-loop off --solver-iterations 2 --ls-iterations 4
+want sim_images_1f && run sim_images_1f ${LIM_I1:-60} bench/sim_images.py --frames 1 --volunteers 8 --repeats 20
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
-for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done
+for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096 sim_substeps sim_solver sim_images_1f; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done

@@ -22,12 +22,15 @@ Target: a 60 s free-breathing sweep in < 60 s on the CPU, 8 volunteers in < 10 s
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import itertools
 import json
 import pathlib
 import time
 
 import jax
 import jax.numpy as jnp
+from mujoco import mjx
 from omegaconf import OmegaConf
 
 from sim import breathing as br
@@ -69,6 +72,21 @@ def _host_loop(rollout, keys, vols, breaths):
     return t_compile, time.perf_counter() - t
 
 
+def _robot(cfg: ro.RolloutConfig, iterations: int | None, ls_iterations: int | None) -> ro.rb.Robot:
+    """The rollout's robot at ``cfg.timestep_s``, with MuJoCo solver iteration overrides."""
+    robot = ro.rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
+    m = robot.mj_model
+    if iterations is not None:
+        m.opt.iterations = iterations
+    if ls_iterations is not None:
+        m.opt.ls_iterations = ls_iterations
+    return dataclasses.replace(robot, mjx_model=mjx.put_model(m))
+
+
+def rollout_iters(a: argparse.Namespace) -> str:
+    return f"{a.solver_iterations or 'mjcf'}/{a.ls_iterations or 'mjcf'}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--frames", type=int, default=600)
@@ -76,18 +94,23 @@ def main() -> None:
     ap.add_argument("--volunteers", type=int, nargs="+", default=[1])
     ap.add_argument("--host-loop", choices=("auto", "on", "off"), default="auto",
                     help="frame loop on the host (sim.rollout.run_host_loop); auto: on for the CPU backend")
+    ap.add_argument("--timesteps", type=float, nargs="+", default=[None],
+                    help="physics steps to time, s (default: the config's); substeps = 1 / (rate * dt)")
+    ap.add_argument("--solver-iterations", type=int, default=None, help="override MuJoCo opt.iterations")
+    ap.add_argument("--ls-iterations", type=int, default=None, help="override MuJoCo opt.ls_iterations")
     a = ap.parse_args()
     host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
     # the pipeline's robot-loop settings (segmenter failure rates included), at --frames / --px
     d = OmegaConf.to_container(OmegaConf.load(pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml"))
     d["n_frames"] = a.frames
     d["ultrasound"].update(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px)
-    cfg = ro.RolloutConfig.from_dict(d)
-    robot = ro.rb.load_model(probe_radius_mm=cfg.ultrasound.radius_mm)
-    rollout = ro.make_rollout(cfg, robot)
     preset = ph.v1()
     results = []
-    for nv in a.volunteers:
+    for dt, nv in itertools.product(a.timesteps, a.volunteers):
+        if dt is not None:
+            d["timestep_s"] = dt
+        cfg = ro.RolloutConfig.from_dict(d)
+        rollout = ro.make_rollout(cfg, _robot(cfg, a.solver_iterations, a.ls_iterations))
         keys = jax.random.split(jax.random.PRNGKey(0), nv)
         vols = jax.vmap(lambda k: ph.sample_volunteer(jax.random.fold_in(k, 0), preset.anatomy))(keys)
         breaths = jax.vmap(lambda k: br.sample_breathing(jax.random.fold_in(k, 1), preset.breathing))(keys)
@@ -95,6 +118,8 @@ def main() -> None:
         sim_s = a.frames / cfg.frame_rate_hz
         results.append(dict(volunteers=nv, frames=a.frames, px=a.px, device=str(jax.devices()[0]),
                             path="host_loop" if host_loop else "one_program",
+                            timestep_s=cfg.timestep_s, substeps=cfg.substeps,
+                            solver_iterations=rollout_iters(a), ms_per_frame=round(1e3 * wall / a.frames, 2),
                             compile_s=round(t_compile, 1), wall_s=round(wall, 2),
                             sim_s_per_wall_s=round(nv * sim_s / wall, 2)))
         print(json.dumps(results[-1]), flush=True)
