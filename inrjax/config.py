@@ -51,6 +51,11 @@ class InrConfig:
     width: int = 256
     omega0: float = 30.0
     hidden_omega0: float = 30.0
+    dtype: str = "float32"  # or "bfloat16": hidden layers' matmuls and activations (GPU, bench/NOTES.md)
+
+    def __post_init__(self):
+        if self.dtype not in ("float32", "bfloat16"):
+            raise ValueError(f"inr.dtype: must be 'float32' or 'bfloat16', got {self.dtype!r}")
 
 
 @dataclass

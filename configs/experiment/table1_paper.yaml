@@ -14,6 +14,9 @@
 #   voxel reaches p = 0.5, so there is no mesh (metrics.json: label_collapsed). At train.lr=1e-4
 #   it trains (cross-entropy 0.004 after 10 epochs, still falling; ASSD 0.76 mm at that point).
 #   Run both on the GPU: bash bench/gpu_table1.sh, then NAME=table1_paper_lr1e-4 EXTRA=train.lr=1e-4.
+# inr.dtype=bfloat16 (bf16 hidden matmuls and activations, float32 weights) fits 2.4x faster than
+#   tf32 on the H100 (1.10 vs 2.67 ms a slice step: ~330 s vs ~800 s for 300 slices x 1000
+#   epochs) with held-out Dice and PSNR within 1 % of float32 (bench/NOTES.md, 2026-12-15).
 defaults:
   - override /inr: paper
   - override /train: paper

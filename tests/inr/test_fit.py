@@ -41,6 +41,29 @@ def test_compiles_once_and_learns(batch, slab_mm):
         assert int(state.step) == fit.total_steps
 
 
+def test_bfloat16_model_learns_with_float32_master_weights():
+    """``inr.dtype=bfloat16`` (the GPU's fast precision): bf16 matmuls, float32 Adam state."""
+    import dataclasses
+
+    sweep, _ = _sweeps()
+    data = make_fit_data(sweep)
+    tc = TrainConfig(batch="pixels", batch_size=256, steps=60, steps_per_chunk=20)
+    losses = {}
+    for dtype in ("float32", "bfloat16"):
+        fit = make_fit(dataclasses.replace(TINY, dtype=dtype), tc, sweep.num_frames, sweep.image_shape)
+        state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc), progress=False)
+        assert all(x.dtype == jnp.float32 for x in jax.tree_util.tree_leaves(state.params))
+        assert hist[-1]["loss"] < 0.5 * hist[0]["loss"]
+        losses[dtype] = hist[-1]["loss"]
+    assert losses["bfloat16"] < 1.5 * losses["float32"], losses
+    # the hidden matmuls really run in bf16 (the first layer and the sines' arguments stay f32)
+    from inrjax.inr.siren import make_field
+
+    init, apply = make_field(dataclasses.replace(TINY, dtype="bfloat16"))
+    jaxpr = str(jax.make_jaxpr(apply)(init(jax.random.PRNGKey(0)), jnp.zeros((4, 3))))
+    assert "bf16[4,32]" in jaxpr
+
+
 @pytest.mark.parametrize("batch", ["pixels", "slice"])
 def test_cohort_equals_separate_fits(batch):
     a, b = _sweeps()
