@@ -22,9 +22,9 @@ want time_to_quality && run time_to_quality ${LIM_TQ:-100} bench/time_to_quality
 # issue 4: robot-loop frame time against physics substeps (dt) and solver iterations; issue 3: one
 # frame per volunteer per call (the robot loop's granularity), 256 px and the loop's 128 px
 want sim_substeps && run sim_substeps ${LIM_SS:-200} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
-  --host-loop off --timesteps 0.002 0.004 0.005 0.01
+  --host-loop off --timesteps ${SS_DT:-0.002 0.004 0.01}
 want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
-  --host-loop off --solver-iterations 2 --ls-iterations 4
+  --host-loop off --timesteps 0.004 --solver-iterations 1 --ls-iterations 4
 want sim_images_1f && run sim_images_1f ${LIM_I1:-60} bench/sim_images.py --frames 1 --volunteers 8 --repeats 20
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
