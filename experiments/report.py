@@ -36,12 +36,17 @@ MOTION_EXTRA = {
 }
 
 
-# Table I at 4x the `fast` preset's steps (a sensitivity check, not a preset): block -> command
+# Table I sensitivity checks (4x the `fast` preset's steps; 8 fit seeds), not presets: block -> command
 TABLE1_EXTRA = {
     "table1_learned_steps4000": "python -m inrjax -m experiment=table1_learned train.steps=4000 "
                                 "train.slab_mm=0 hydra.sweep.dir=multirun/table1_learned_steps4000/s9",
     "table1_steps4000": "python -m inrjax -m experiment=table1 train.steps=4000 "
                         "train.slab_mm=0 hydra.sweep.dir=multirun/table1_steps4000/s9",
+    # 8 fit seeds instead of 3: is a cell's INR-vs-compounding ASSD gap larger than the seed spread?
+    "table1_seeds8": "python -m inrjax -m experiment=table1 seeds=8 volunteer=V "
+                     "hydra.sweep.dir=multirun/table1_seeds8/V   # V = v1, v2",
+    "table1_learned_seeds8": "python -m inrjax -m experiment=table1_learned seeds=8 volunteer=V "
+                             "hydra.sweep.dir=multirun/table1_learned_seeds8/V   # V = v1, v2",
 }
 
 
