@@ -230,3 +230,17 @@ def test_selection_picks_the_lowest_mean_over_volunteers(tmp_path):
         shutil.rmtree(tmp_path / str(i))
     _, chosen = tables.selection(find_runs(tmp_path), "inr.num_freqs")
     assert chosen == "4"
+
+
+def test_mask_error_summary_reads_radius_ratios():
+    from experiments.mask_error import summarize
+
+    true_px = np.array([100.0, 100.0, 400.0, 400.0, 0.0, 400.0])
+    mask_px = np.array([121.0, 81.0, 484.0, 400.0, 5.0, 0.0])  # radius x1.1, x0.9, x1.1, x1.0, no aorta, dropped
+    train = np.array([True, True, True, True, True, True])
+    qc_kept = np.array([True, True, True, True, True, False])
+    s = summarize(mask_px, true_px, train, qc_kept, widest=0.5)
+    assert s["trained, QC-kept"]["frames"] == 4
+    assert s["trained, QC-kept"]["mean"] == pytest.approx((1.1 + 0.9 + 1.1 + 1.0) / 4)
+    assert s["widest, trained, QC-kept"]["frames"] == 2 and s["widest, trained, QC-kept"]["max"] == pytest.approx(1.1)
+    assert s["trained, QC-flagged"] == {"frames": 1, "mean": 0.0, "p10": 0.0, "p90": 0.0, "max": 0.0, "over_10pct": 0}
