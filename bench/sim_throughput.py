@@ -22,7 +22,6 @@ Target: a 60 s free-breathing sweep in < 60 s on the CPU, 8 volunteers in < 10 s
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import json
 import pathlib
@@ -30,7 +29,6 @@ import time
 
 import jax
 import jax.numpy as jnp
-from mujoco import mjx
 from omegaconf import OmegaConf
 
 from sim import breathing as br
@@ -72,19 +70,8 @@ def _host_loop(rollout, keys, vols, breaths):
     return t_compile, time.perf_counter() - t
 
 
-def _robot(cfg: ro.RolloutConfig, iterations: int | None, ls_iterations: int | None) -> ro.rb.Robot:
-    """The rollout's robot at ``cfg.timestep_s``, with MuJoCo solver iteration overrides."""
-    robot = ro.rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
-    m = robot.mj_model
-    if iterations is not None:
-        m.opt.iterations = iterations
-    if ls_iterations is not None:
-        m.opt.ls_iterations = ls_iterations
-    return dataclasses.replace(robot, mjx_model=mjx.put_model(m))
-
-
-def rollout_iters(a: argparse.Namespace) -> str:
-    return f"{a.solver_iterations or 'mjcf'}/{a.ls_iterations or 'mjcf'}"
+def rollout_iters(cfg: ro.RolloutConfig) -> str:
+    return f"{cfg.solver_iterations or 'mjcf'}/{cfg.ls_iterations or 'mjcf'}"
 
 
 def main() -> None:
@@ -96,8 +83,8 @@ def main() -> None:
                     help="frame loop on the host (sim.rollout.run_host_loop); auto: on for the CPU backend")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[None],
                     help="physics steps to time, s (default: the config's); substeps = 1 / (rate * dt)")
-    ap.add_argument("--solver-iterations", type=int, default=None, help="override MuJoCo opt.iterations")
-    ap.add_argument("--ls-iterations", type=int, default=None, help="override MuJoCo opt.ls_iterations")
+    ap.add_argument("--solver-iterations", type=int, default=None, help="override sim.solver_iterations (MuJoCo opt.iterations)")
+    ap.add_argument("--ls-iterations", type=int, default=None, help="override sim.ls_iterations (MuJoCo opt.ls_iterations)")
     a = ap.parse_args()
     host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
     # the pipeline's robot-loop settings (segmenter failure rates included), at --frames / --px
@@ -109,8 +96,12 @@ def main() -> None:
     for dt, nv in itertools.product(a.timesteps, a.volunteers):
         if dt is not None:
             d["timestep_s"] = dt
+        if a.solver_iterations is not None:
+            d["solver_iterations"] = a.solver_iterations
+        if a.ls_iterations is not None:
+            d["ls_iterations"] = a.ls_iterations
         cfg = ro.RolloutConfig.from_dict(d)
-        rollout = ro.make_rollout(cfg, _robot(cfg, a.solver_iterations, a.ls_iterations))
+        rollout = ro.make_rollout(cfg, ro.load_robot(cfg))
         keys = jax.random.split(jax.random.PRNGKey(0), nv)
         vols = jax.vmap(lambda k: ph.sample_volunteer(jax.random.fold_in(k, 0), preset.anatomy))(keys)
         breaths = jax.vmap(lambda k: br.sample_breathing(jax.random.fold_in(k, 1), preset.breathing))(keys)
@@ -119,7 +110,7 @@ def main() -> None:
         results.append(dict(volunteers=nv, frames=a.frames, px=a.px, device=str(jax.devices()[0]),
                             path="host_loop" if host_loop else "one_program",
                             timestep_s=cfg.timestep_s, substeps=cfg.substeps,
-                            solver_iterations=rollout_iters(a), ms_per_frame=round(1e3 * wall / a.frames, 2),
+                            solver_iterations=rollout_iters(cfg), ms_per_frame=round(1e3 * wall / a.frames, 2),
                             compile_s=round(t_compile, 1), wall_s=round(wall, 2),
                             sim_s_per_wall_s=round(nv * sim_s / wall, 2)))
         print(json.dumps(results[-1]), flush=True)

@@ -95,6 +95,8 @@ def load_model(
     collisions: Literal["probe_only", "all"] = "probe_only",
     timestep_s: float | None = None,
     probe_radius_mm: float | None = None,
+    solver_iterations: int | None = None,
+    ls_iterations: int | None = None,
 ) -> Robot:
     """Load ``assets/iiwa14.xml`` into C MuJoCo and MJX.
 
@@ -104,10 +106,18 @@ def load_model(
       timestep_s: physics step override, s (default: the MJCF's 2 ms).
       probe_radius_mm: transducer face radius override, mm (default 40 mm). The face's
         lowest point stays at the tip site, so ``E_T_P`` does not change.
+      solver_iterations, ls_iterations: overrides of MuJoCo's constraint-solver iterations and
+        line-search steps (MJCF: 1 and 4). On a GPU each is a device while loop, most of a
+        latency-bound MJX step (bench/NOTES.md, session 11).
     """
     m = mujoco.MjModel.from_xml_path(str(ASSET))
     if timestep_s is not None:
         m.opt.timestep = timestep_s
+    for name, value in (("iterations", solver_iterations), ("ls_iterations", ls_iterations)):
+        if value is not None:
+            if int(value) < 1:
+                raise ValueError(f"{name} must be >= 1, got {value}")
+            setattr(m.opt, name, int(value))
     face = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "probe_face")
     tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "probe_tip")
     if probe_radius_mm is not None:

@@ -60,6 +60,8 @@ class RolloutConfig:
       n_frames: frames simulated (static length; the sweep is the kept subset), count.
       frame_rate_hz: ultrasound frame rate, Hz; substeps per frame = 1 / (rate * dt).
       timestep_s: physics step, s.
+      solver_iterations, ls_iterations: MuJoCo constraint-solver iterations and line-search
+        steps; None keeps the MJCF's (1 and 4).
       start_offset_mm: start this far along the sweep direction from the aorta's cranial
         end, mm (the manual placement of the paper).
       start_lateral_mm: initial lateral misplacement of the probe from the aorta, mm.
@@ -76,6 +78,8 @@ class RolloutConfig:
     n_frames: int = 600
     frame_rate_hz: float = 10.0
     timestep_s: float = 0.002
+    solver_iterations: int | None = None
+    ls_iterations: int | None = None
     start_offset_mm: float = 0.0
     start_lateral_mm: float = 3.0
     start_height_mm: float = 2.0
@@ -122,6 +126,12 @@ class RolloutConfig:
                     v["opening_angle_rad"] = float(np.deg2rad(v.pop("opening_angle_deg")))
                 d[k] = f(**v) if isinstance(f, type) else f(v)
         return cls(**d)
+
+
+def load_robot(cfg: RolloutConfig) -> rb.Robot:
+    """The robot model at the rollout's physics settings (step, solver iterations, probe face)."""
+    return rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm,
+                         solver_iterations=cfg.solver_iterations, ls_iterations=cfg.ls_iterations)
 
 
 @struct.dataclass
@@ -221,10 +231,10 @@ def _contact_force(d: mjx.Data, n_W: jax.Array, z_P: jax.Array) -> jax.Array:
 def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
     """Build ``rollout(key, vol, breath) -> FrameLog`` (leading axis ``n_frames``), pure.
 
-    ``robot`` defaults to :func:`sim.robot.load_model` with the probe face radius of
-    ``cfg.ultrasound``. Wrap with ``jax.jit`` (and ``jax.vmap`` over volunteers).
+    ``robot`` defaults to :func:`load_robot` (``cfg``'s physics step, solver iterations and
+    probe face radius). Wrap with ``jax.jit`` (and ``jax.vmap`` over volunteers).
     """
-    robot = robot or rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
+    robot = robot or load_robot(cfg)
     m = robot.mjx_model
     dt = float(robot.mj_model.opt.timestep)
     n_sub = cfg.substeps
@@ -411,7 +421,7 @@ def summarize(logs: FrameLog) -> dict[str, float]:
 def cached_rollout(cfg: RolloutConfig) -> tuple[rb.Robot, Any]:
     """``(robot, rollout)`` built once per config, so repeated sweeps in one process (a Hydra
     multirun over volunteers) reuse one compiled frame step instead of compiling it again."""
-    robot = rb.load_model(timestep_s=cfg.timestep_s, probe_radius_mm=cfg.ultrasound.radius_mm)
+    robot = load_robot(cfg)
     return robot, make_rollout(cfg, robot)
 
 

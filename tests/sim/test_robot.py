@@ -97,3 +97,27 @@ def test_all_collisions_model_loads_in_mjx():
     rb = R.load_model(collisions="all")
     assert (rb.mj_model.geom_contype > 0).sum() >= 9  # 7 links, table, abdomen
     assert isinstance(rb.mjx_model, mjx.Model)
+
+
+def test_one_newton_iteration_solves_the_probe_contact(rb, ik):
+    """The MJCF's solver settings (1 iteration, 4 line-search steps: fast on a GPU) give the
+    converged contact solution: the accelerations of 100 iterations, from a state with the
+    probe pressed into the skin, random velocities and torques."""
+    E = jnp.asarray(rb.E_T_P, jnp.float32)
+    q = np.asarray(ik(R.probe_down_pose(jnp.array([0.6, 0.0, 0.1992])), E))
+    qacc = {}
+    for iters, ls in [(None, None), (100, 50)]:
+        m = R.load_model(solver_iterations=iters, ls_iterations=ls).mj_model
+        assert m.opt.iterations == (iters or 1)
+        d = mujoco.MjData(m)
+        d.qpos[:] = q + 0.001  # rad
+        d.qvel[:] = 0.05  # rad/s
+        d.ctrl[:] = [1.0, -2.0, 0.5, 1.5, -0.5, 0.3, 0.1]  # N m
+        d.mocap_pos[rb.skin_mocap] = [0.6, 0.0, 0.2]
+        d.mocap_quat[rb.skin_mocap] = [1.0, 0.0, 0.0, 0.0]
+        mujoco.mj_forward(m, d)
+        assert d.ncon > 0 and (d.efc_force[: d.nefc] > 0).any()
+        qacc[iters] = d.qacc.copy()
+    np.testing.assert_allclose(qacc[None], qacc[100], rtol=1e-6, atol=1e-6)
+    with pytest.raises(ValueError, match="iterations"):
+        R.load_model(solver_iterations=0)

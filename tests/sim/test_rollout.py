@@ -98,6 +98,9 @@ def test_default_config_loads_with_paper_values():
     cfg = ro.RolloutConfig.from_dict(yaml.safe_load(path.read_text()))
     assert cfg.impedance.force_n == 5.0 and cfg.impedance.k_axis == 200.0
     assert cfg.substeps == 50  # 10 Hz frames, 2 ms physics
+    assert cfg.solver_iterations is None  # the MJCF's
+    fast = yaml.safe_load((path.parent / "fast_physics.yaml").read_text())
+    assert ro.RolloutConfig.from_dict({k: v for k, v in fast.items() if k != "defaults"}).substeps == 25
 
 
 # ------------------------------------------------------------------ closed loop (tiny sweeps: default suite, ~1 min)
@@ -161,10 +164,12 @@ def test_tiny_breath_hold_sweep(v1, robot, tiny_rollout):
 
 
 @pytest.mark.slow
-def test_full_free_sweep_covers_aorta(v1, robot):
+@pytest.mark.parametrize("timestep_s", [0.002, 0.004])  # the default and configs/sim/fast_physics.yaml
+def test_full_free_sweep_covers_aorta(v1, robot, timestep_s):
     vol, breath = v1
-    cfg = ro.RolloutConfig(n_frames=600, ultrasound=us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=128))
-    sw, logs = ro.rollout_sweep(cfg, vol, breath, jax.random.PRNGKey(0), robot)
+    cfg = ro.RolloutConfig(n_frames=600, timestep_s=timestep_s,
+                           ultrasound=us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=128))
+    sw, logs = ro.rollout_sweep(cfg, vol, breath, jax.random.PRNGKey(0), robot if timestep_s == 0.002 else None)
     s = ro.summarize(logs)
     assert s["force_within_1n"] >= 0.95
     assert s["centre_within_5mm"] >= 0.9
