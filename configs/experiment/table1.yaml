@@ -12,6 +12,8 @@
 #
 # Three fit seeds per job (seeds: 3, vmapped in one program): one fit's maximum diameter moves
 #   by ~0.6 mm (sd) between seeds, so the tables give seed mean +- sd.
+#   With seeds=8 (12.6 min; `table1_seeds8` in experiments/README.md) INR ASSD is no worse than
+#   compounding's in 4/4 cells (V2 breath-hold 0.45 +- 0.05 vs 0.45 mm).
 # Runtime (2 shared CPU cores, fast preset, seeds 3): 8.6 min for the 4 jobs, simulating the
 #   sweeps first included (2026-12-15, commit 78ba867).
 # Sweeps: 84 mm over the whole aneurysm (configs/config.yaml; breath-hold 140 s).

@@ -11,6 +11,8 @@
 #   (V1 0.27 vs 0.28 breath-hold, 0.35 vs 0.42 mm free; V2 0.26 +- 0.03 vs 0.24 and 0.344 +- 0.02
 #   vs 0.341 mm, within the seed spread); maximum diameter +1.3 to +1.5 mm (compounding +1.0 to
 #   +2.2); read by moment ellipses +0.7 to +0.9 mm (compounding +0.3 to +1.4).
+#   With seeds=8 (12.8 min; `table1_learned_seeds8`): ASSD 3/4; V2 breath-hold fails beyond the
+#   spread (0.26 +- 0.01 vs 0.24 mm).
 defaults:
   - override /mesh: paper
 experiment: table1_learned
