@@ -36,7 +36,7 @@ MOTION_EXTRA = {
 }
 
 
-# Table I sensitivity checks (4x the `fast` preset's steps; 8 fit seeds), not presets: block -> command
+# Table I sensitivity checks (4x the `fast` preset's steps; 8 fit seeds; a 4 ms physics step), not presets: block -> command
 TABLE1_EXTRA = {
     "table1_learned_steps4000": "python -m inrjax -m experiment=table1_learned train.steps=4000 "
                                 "train.slab_mm=0 hydra.sweep.dir=multirun/table1_learned_steps4000/s9",
@@ -47,6 +47,9 @@ TABLE1_EXTRA = {
                      "hydra.sweep.dir=multirun/table1_seeds8/V   # V = v1, v2",
     "table1_learned_seeds8": "python -m inrjax -m experiment=table1_learned seeds=8 volunteer=V "
                              "hydra.sweep.dir=multirun/table1_learned_seeds8/V   # V = v1, v2",
+    # the robot loop at a 4 ms physics step (configs/sim/fast_physics.yaml): other sweeps
+    "table1_fast_physics": "python -m inrjax -m experiment=table1 sim=fast_physics "
+                           "hydra.sweep.dir=multirun/table1_fast_physics/s11",
 }
 
 
