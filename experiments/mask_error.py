@@ -4,39 +4,31 @@ through the widest part of the aneurysm, split by what QC did with them.
 
     python -m experiments.mask_error multirun/table1_seeds8/v2/0 [--widest 0.15]
 
-Re-simulates the job's sweep (its ``.hydra/overrides.yaml``; the same seed gives the same
-frames) with the rollout's frame log, which holds every frame's true label image next to the
-segmenter's mask; the job's ``selection.npz`` says which frames trained and which QC flagged.
+Re-simulates the job's sweep (its ``config.json``, through :func:`inrjax.pipeline.rollout_inputs`;
+the same seed gives the same frames) with the rollout's frame log, which holds every frame's
+true label image next to the segmenter's mask; the job's ``selection.npz`` says which frames
+trained and which QC flagged.
 A mask's radius ratio is sqrt(mask area / true area).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
-import jax
 import numpy as np
-import yaml
-from hydra import compose, initialize_config_dir
 
-from inrjax import config as config_lib
-
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+from inrjax.config import to_typed
+from inrjax.pipeline import rollout_inputs
 
 
 def frame_areas(job: Path) -> tuple[np.ndarray, np.ndarray]:
     """``(mask_px [N], true_px [N])``: aorta pixels of each kept frame's mask and true label."""
-    from sim import rollout, volunteers
+    from sim import rollout
 
-    overrides = [o for o in yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text())
-                 if not o.startswith(("seeds=", "progress="))]
-    config_lib.register()
-    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
-        cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
-    v = volunteers.build(cfg.volunteer)
-    rcfg = rollout.RolloutConfig.from_dict(dict(cfg.sim))
-    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)  # as inrjax.pipeline simulates it
+    cfg = to_typed(json.loads((job / "config.json").read_text()))
+    v, rcfg, key, _ = rollout_inputs(cfg)
     _, logs = rollout.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={}, host_loop=True)
     keep = np.asarray(logs.keep, bool)
     mask, label = np.asarray(logs.mask)[keep] > 0, np.asarray(logs.label)[keep] > 0
@@ -61,7 +53,7 @@ def summarize(mask_px, true_px, train, qc_kept, widest: float) -> dict[str, dict
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("job", type=Path, help="a finished job directory (metrics.json, selection.npz, .hydra/)")
+    ap.add_argument("job", type=Path, help="a finished job directory (config.json, selection.npz)")
     ap.add_argument("--widest", type=float, default=0.15, help="fraction of the frames with the largest true section")
     a = ap.parse_args(argv)
     sel = np.load(a.job / "selection.npz")

@@ -76,18 +76,27 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
     raise ValueError(f"data.kind={d.kind!r} is not one of: synthetic, npz, plus")
 
 
+def rollout_inputs(cfg: Config):
+    """``(volunteer, RolloutConfig, key, mode)`` of the robotic sweep that :func:`simulate`
+    runs for ``cfg`` (also for tools that re-run it with its frame log: experiments.mask_error)."""
+    from sim import rollout, volunteers
+
+    v = volunteers.build(cfg.volunteer)  # parametric preset or CT label map
+    rcfg = rollout.RolloutConfig.from_dict(dict(cfg.sim or {}))
+    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
+    mode = (dict(cfg.volunteer or {}).get("breathing") or {}).get("mode", "free")
+    return v, rcfg, key, mode
+
+
 def simulate(cfg: Config) -> tuple[Sweep, Truth]:
     """Simulate a sweep of ``cfg.volunteer`` with the robot loop of ``cfg.sim`` (see ``sim/``).
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    from sim import robot, rollout, volunteers
+    from sim import robot, rollout
 
-    v = volunteers.build(cfg.volunteer)  # parametric preset or CT label map
+    v, rcfg, key, mode = rollout_inputs(cfg)
     sim_cfg = dict(cfg.sim or {})
-    rcfg = rollout.RolloutConfig.from_dict(sim_cfg)
-    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
-    mode = (dict(cfg.volunteer or {}).get("breathing") or {}).get("mode", "free")
 
     def roll():
         # host loop on every backend: one compiled frame step serves any n_frames (a breath-hold
