@@ -20,7 +20,7 @@ want fit_accuracy && run fit_accuracy ${LIM_FA:-110} bench/fit_throughput.py --n
 want time_to_quality && run time_to_quality ${LIM_TQ:-100} bench/time_to_quality.py --frames 300 --px 256 --presets paperfan,px16k,px16k_bf16,fast16k \
   --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
 # issue 4: robot-loop frame time against physics substeps (dt) and solver iterations; issue 3: one
-# frame per volunteer per call (the robot loop's granularity), 256 px and the loop's 128 px
+# frame per volunteer per call (the robot loop's granularity), 256 px
 want sim_substeps && run sim_substeps ${LIM_SS:-200} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
   --host-loop off --timesteps ${SS_DT:-0.002 0.004 0.01}
 want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \

@@ -92,15 +92,15 @@ def main() -> None:
     d = OmegaConf.to_container(OmegaConf.load(pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml"))
     d["n_frames"] = a.frames
     d["ultrasound"].update(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px)
+    if a.solver_iterations is not None:
+        d["solver_iterations"] = a.solver_iterations
+    if a.ls_iterations is not None:
+        d["ls_iterations"] = a.ls_iterations
     preset = ph.v1()
     results = []
     for dt, nv in itertools.product(a.timesteps, a.volunteers):
         if dt is not None:
             d["timestep_s"] = dt
-        if a.solver_iterations is not None:
-            d["solver_iterations"] = a.solver_iterations
-        if a.ls_iterations is not None:
-            d["ls_iterations"] = a.ls_iterations
         cfg = ro.RolloutConfig.from_dict(d)
         rollout = ro.make_rollout(cfg, ro.load_robot(cfg))
         keys = jax.random.split(jax.random.PRNGKey(0), nv)
