@@ -104,6 +104,15 @@ def findings(runs: list[Run], no_comp: list[Run] | None = None) -> list[tuple[st
         if "assd_mm" in inr:
             out.append((f"{cell}: INR ASSD no worse than compounding", inr["assd_mm"] <= comp["assd_mm"],
                         f"{inr['assd_mm']:.2f} vs {comp['assd_mm']:.2f} mm"))
+        ens = r.method("inr_ensemble")
+        if ens and "mesh_error" not in ens and "assd_mm" in ens:
+            # the seeds' mean probability, meshed once: the INR result a multi-seed job delivers
+            out.append((f"{cell}: INR seed ensemble roughness lower (mean and median) and ASSD no worse than "
+                        "compounding",
+                        ens["laplacian_mean_mm"] < mean[1] and ens["laplacian_median_mm"] < med[1]
+                        and ens["assd_mm"] <= comp["assd_mm"],
+                        f"mean {mean[1]:.3f} -> {ens['laplacian_mean_mm']:.3f}, median {med[1]:.3f} -> "
+                        f"{ens['laplacian_median_mm']:.3f} mm; ASSD {ens['assd_mm']:.2f} vs {comp['assd_mm']:.2f} mm"))
         if "diameter_error_mm" in inr:
             out.append((f"{cell}: INR max diameter within 1 mm of the truth", abs(inr["diameter_error_mm"]) <= 1.0,
                         f"{inr['max_diameter_mm']:.1f} vs truth {inr['max_diameter_mm'] - inr['diameter_error_mm']:.1f}"

@@ -244,3 +244,24 @@ def test_mask_error_summary_reads_radius_ratios():
     assert s["trained, QC-kept"]["mean"] == pytest.approx((1.1 + 0.9 + 1.1 + 1.0) / 4)
     assert s["widest, trained, QC-kept"]["frames"] == 2 and s["widest, trained, QC-kept"]["max"] == pytest.approx(1.1)
     assert s["trained, QC-flagged"] == {"frames": 1, "mean": 0.0, "p10": 0.0, "p90": 0.0, "max": 0.0, "over_10pct": 0}
+
+
+def test_findings_judge_the_seed_ensemble_on_its_own_numbers(tmp_path):
+    # per seed the INR loses ASSD (0.26 vs 0.24); the ensemble of the seeds wins it (0.21)
+    def m(rough, assd):
+        return {"laplacian_mean_mm": rough, "laplacian_median_mm": rough + 0.002, "assd_mm": assd}
+
+    methods = {"compounding": m(0.334, 0.24), "inr": m(0.309, 0.26), "inr_ensemble": m(0.313, 0.21)}
+    (tmp_path / "0").mkdir()
+    (tmp_path / "0" / "metrics.json").write_text(json.dumps({"train_frames": 206, "methods": methods}))
+    (tmp_path / "0" / "config.json").write_text(json.dumps(
+        {"volunteer": {"name": "v2", "breathing": {"mode": "breath_hold"}}, "data": {"kind": "sim"},
+         "breathing": {"mode": "button"}}))
+    found = {s: ok for s, ok, _ in tables.findings(find_runs(tmp_path))}
+    cell = "V2 breath-hold button"
+    assert found[f"{cell}: INR ASSD no worse than compounding"] is False
+    assert found[f"{cell}: INR seed ensemble roughness lower (mean and median) and ASSD no worse than compounding"]
+    methods["inr_ensemble"] = m(0.340, 0.21)  # rougher than compounding: fails
+    (tmp_path / "0" / "metrics.json").write_text(json.dumps({"train_frames": 206, "methods": methods}))
+    found = {s: ok for s, ok, _ in tables.findings(find_runs(tmp_path))}
+    assert not found[f"{cell}: INR seed ensemble roughness lower (mean and median) and ASSD no worse than compounding"]
