@@ -30,6 +30,22 @@ from sim import phantom as ph
 from sim import ultrasound as us
 
 
+def label_culled(vol, breath, pose, t, cfg: us.UltrasoundConfig, k: int):
+    """Prototype: :func:`sim.ultrasound.label_image` with the aorta sdf over only the ``k``
+    centreline segments nearest the image plane (iliacs in full): is the sdf the work?"""
+    off = br.anatomy_offset_mm(breath, t)
+    pts = jnp.asarray(us.pixel_points_probe(cfg), jnp.float32) @ pose[:3, :3].T + pose[:3, 3] - off
+    n, r = vol.aorta_nodes, vol.aorta_radius
+    d = (n - (pose[:3, 3] - off)) @ pose[:3, 1]
+    key = jnp.where(d[:-1] * d[1:] <= 0, 0.0, jnp.minimum(jnp.abs(d[:-1]), jnp.abs(d[1:]))) - jnp.maximum(r[:-1], r[1:])
+    idx = jax.lax.top_k(-key, k)[1]
+    sd = jnp.min(ph._round_cones(pts, n[idx], n[idx + 1], r[idx], r[idx + 1]), 0)
+    il = ph._smin(ph._tube_sdf(pts, vol.iliac_nodes[0], vol.iliac_radius[0]),
+                  ph._tube_sdf(pts, vol.iliac_nodes[1], vol.iliac_radius[1]), 4.0)
+    sd = ph._smin(sd, jnp.where(vol.has_iliac > 0, il, ph.FAR_MM), 4.0)
+    return ((sd < 0) & us._scan_conversion(cfg)[4]).astype(jnp.int32)
+
+
 def stage_fns(cfg: us.UltrasoundConfig) -> dict:
     """Name -> ``(vol, breath, pose [4, 4], t_s, key, polar [L, S]) -> array`` per stage."""
 
@@ -43,6 +59,8 @@ def stage_fns(cfg: us.UltrasoundConfig) -> dict:
         "polar": lambda vol, breath, pose, t, key, polar: us.simulate_polar(vol, breath, pose, t, key, cfg)[0],
         "convert": lambda vol, breath, pose, t, key, polar: us.scan_convert(polar, cfg),
         "label": lambda vol, breath, pose, t, key, polar: us.label_image(vol, breath, pose, t, cfg),
+        "label_k32": lambda vol, breath, pose, t, key, polar: label_culled(vol, breath, pose, t, cfg, 32),
+        "label_k16": lambda vol, breath, pose, t, key, polar: label_culled(vol, breath, pose, t, cfg, 16),
         "frame": lambda vol, breath, pose, t, key, polar: us.simulate_frame(vol, breath, pose, t, key, cfg),
     }
 
