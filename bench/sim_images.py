@@ -54,9 +54,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--size", type=int, default=256)
     ap.add_argument("--save", default="")
+    ap.add_argument("--sdf-segments", type=int, default=0, help="UltrasoundConfig.sdf_segments (0 = all)")
     a = ap.parse_args()
-    cfg = us.UltrasoundConfig(width_px=a.size, height_px=a.size)
-    print(f"device: {jax.devices()[0]}  image {a.size}x{a.size}, {cfg.n_lines} lines x {cfg.n_samples} samples")
+    cfg = us.UltrasoundConfig(width_px=a.size, height_px=a.size, sdf_segments=a.sdf_segments)
+    print(f"device: {jax.devices()[0]}  image {a.size}x{a.size}, {cfg.n_lines} lines x {cfg.n_samples} samples, "
+          f"sdf segments {cfg.sdf_segments or 'all'}")
     vol, breath = ph.v1().build()
     sweep = jax.jit(sweep_fn(cfg, a.frames))
     key = jax.random.PRNGKey(0)

@@ -11,7 +11,8 @@ whose time grows with V (work) can be told from the ones that stay flat (launch 
   label       ground-truth label at the pixel centres [H, W] (aorta sdf per pixel)
   frame       the whole simulate_frame
 
-and prints XLA's cost analysis (flops, bytes accessed) of each for one volunteer.
+each again with the aorta sdf over the ``--sdf-segments`` nearest segments (``_k32``), and
+prints XLA's cost analysis (flops, bytes accessed) of each for one volunteer.
 
     python bench/sim_images_stages.py [--volunteers 8] [--size 256] [--repeats 20]
 """
@@ -19,6 +20,7 @@ and prints XLA's cost analysis (flops, bytes accessed) of each for one volunteer
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import jax
@@ -28,22 +30,6 @@ import numpy as np
 from sim import breathing as br
 from sim import phantom as ph
 from sim import ultrasound as us
-
-
-def label_culled(vol, breath, pose, t, cfg: us.UltrasoundConfig, k: int):
-    """Prototype: :func:`sim.ultrasound.label_image` with the aorta sdf over only the ``k``
-    centreline segments nearest the image plane (iliacs in full): is the sdf the work?"""
-    off = br.anatomy_offset_mm(breath, t)
-    pts = jnp.asarray(us.pixel_points_probe(cfg), jnp.float32) @ pose[:3, :3].T + pose[:3, 3] - off
-    n, r = vol.aorta_nodes, vol.aorta_radius
-    d = (n - (pose[:3, 3] - off)) @ pose[:3, 1]
-    key = jnp.where(d[:-1] * d[1:] <= 0, 0.0, jnp.minimum(jnp.abs(d[:-1]), jnp.abs(d[1:]))) - jnp.maximum(r[:-1], r[1:])
-    idx = jax.lax.top_k(-key, k)[1]
-    sd = jnp.min(ph._round_cones(pts, n[idx], n[idx + 1], r[idx], r[idx + 1]), 0)
-    il = ph._smin(ph._tube_sdf(pts, vol.iliac_nodes[0], vol.iliac_radius[0]),
-                  ph._tube_sdf(pts, vol.iliac_nodes[1], vol.iliac_radius[1]), 4.0)
-    sd = ph._smin(sd, jnp.where(vol.has_iliac > 0, il, ph.FAR_MM), 4.0)
-    return ((sd < 0) & us._scan_conversion(cfg)[4]).astype(jnp.int32)
 
 
 def stage_fns(cfg: us.UltrasoundConfig) -> dict:
@@ -59,8 +45,6 @@ def stage_fns(cfg: us.UltrasoundConfig) -> dict:
         "polar": lambda vol, breath, pose, t, key, polar: us.simulate_polar(vol, breath, pose, t, key, cfg)[0],
         "convert": lambda vol, breath, pose, t, key, polar: us.scan_convert(polar, cfg),
         "label": lambda vol, breath, pose, t, key, polar: us.label_image(vol, breath, pose, t, cfg),
-        "label_k32": lambda vol, breath, pose, t, key, polar: label_culled(vol, breath, pose, t, cfg, 32),
-        "label_k16": lambda vol, breath, pose, t, key, polar: label_culled(vol, breath, pose, t, cfg, 16),
         "frame": lambda vol, breath, pose, t, key, polar: us.simulate_frame(vol, breath, pose, t, key, cfg),
     }
 
@@ -80,6 +64,7 @@ def main() -> None:
     ap.add_argument("--volunteers", type=int, default=8)
     ap.add_argument("--size", type=int, default=256)
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--sdf-segments", type=int, default=32, help="the culled variant's UltrasoundConfig.sdf_segments")
     a = ap.parse_args()
     cfg = us.UltrasoundConfig(width_px=a.size, height_px=a.size)
     print(f"device: {jax.devices()[0]}  image {a.size}x{a.size}, {cfg.n_lines} lines x {cfg.n_samples} samples")
@@ -94,7 +79,10 @@ def main() -> None:
     batched = (vols, breaths, poses, ts, keys, polars)
     one = jax.tree.map(lambda x: x[0], batched)
     print(f"{'stage':10s} {'1 vol ms':>9s} {f'{V} vols ms':>10s} {'gain':>6s}  {'GFLOP (1)':>9s} {'MB (1)':>8s}")
-    for name, f in stage_fns(cfg).items():
+    stages = [(f"{n}", f) for n, f in stage_fns(cfg).items()]
+    stages += [(f"{n}_k{a.sdf_segments}", f) for n, f in stage_fns(dataclasses.replace(cfg, sdf_segments=a.sdf_segments)).items()
+               if n != "convert"]
+    for name, f in stages:
         f1, fv = jax.jit(f), jax.jit(jax.vmap(f))
         cost = f1.lower(*one).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, list) else cost

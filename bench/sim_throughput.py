@@ -86,12 +86,15 @@ def main() -> None:
                     help="physics steps to time, s (default: the config's); substeps = 1 / (rate * dt)")
     ap.add_argument("--solver-iterations", type=int, default=None, help="override sim.solver_iterations (MuJoCo opt.iterations)")
     ap.add_argument("--ls-iterations", type=int, default=None, help="override sim.ls_iterations (MuJoCo opt.ls_iterations)")
+    ap.add_argument("--sdf-segments", type=int, default=None, help="override sim.ultrasound.sdf_segments (0 = all)")
     a = ap.parse_args()
     host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
     # the pipeline's robot-loop settings (segmenter failure rates included), at --frames / --px
     d = OmegaConf.to_container(OmegaConf.load(pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml"))
     d["n_frames"] = a.frames
     d["ultrasound"].update(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px)
+    if a.sdf_segments is not None:
+        d["ultrasound"]["sdf_segments"] = a.sdf_segments
     if a.solver_iterations is not None:
         d["solver_iterations"] = a.solver_iterations
     if a.ls_iterations is not None:

@@ -355,12 +355,54 @@ def _labelmap(vol):
     return labelmap
 
 
+# Images read the aorta sdf only below one sample step (< 0.4 mm: sign, wall depth, the
+# along-ray slope at the wall). A culled sdf (:func:`aorta_sdf_in_plane`) is exact wherever
+# the true one is below its margin less 5 mm (the 4 mm aorta-iliac blend dips 1 mm), so a
+# frame is exact when its margin is at least this:
+SDF_EXACT_BELOW_MM = 6.0
+
+
 def aorta_sdf(vol: Volunteer, p_mm) -> jax.Array:
     """Signed distance (mm, < 0 inside) to the aorta's outer wall at rest points ``p [..., 3]``."""
     if (lm := _labelmap(vol)) is not None:
         return lm.aorta_sdf(vol, p_mm)
+    return _aorta_and_iliacs(vol, jnp.asarray(p_mm, jnp.float32), _tube_sdf(p_mm, vol.aorta_nodes, vol.aorta_radius))
+
+
+def aorta_sdf_in_plane(vol: Volunteer, p_mm, plane_point, plane_normal, n_segments: int):
+    """:func:`aorta_sdf` of points ``p [..., 3]`` that lie in one plane, over the
+    ``n_segments`` aorta segments nearest that plane (the iliacs in full).
+
+    The image plane crosses the aorta once; most of its 63 segments lie far off the plane
+    and cannot be the nearest one of any in-plane point near the wall. A segment's round
+    cone is at least ``key = dist(plane, axis segment) - max radius`` from every in-plane
+    point, so keeping the ``n_segments`` smallest keys gives the exact tube distance wherever
+    it is below the next key, the ``margin``, and the exact blended sdf wherever that is below
+    ``margin - 5`` mm (:data:`SDF_EXACT_BELOW_MM`).
+
+    Args:
+      p_mm: ``[..., 3]`` rest-anatomy points, mm, all in the plane.
+      plane_point, plane_normal: ``[3]`` a point of the plane and its unit normal.
+      n_segments: segments kept (static); ``0`` or at least the aorta's: all (margin inf).
+    Returns:
+      ``(sdf [...] mm, margin [] mm)``.
+    """
+    nodes, radius = vol.aorta_nodes, vol.aorta_radius
+    n_seg = nodes.shape[0] - 1
+    if _labelmap(vol) is not None or n_segments <= 0 or n_segments >= n_seg:
+        return aorta_sdf(vol, p_mm), jnp.float32(jnp.inf)
+    h = (nodes - plane_point) @ plane_normal  # [N] signed node heights over the plane
+    apart = jnp.minimum(jnp.abs(h[:-1]), jnp.abs(h[1:]))
+    key = jnp.where(h[:-1] * h[1:] <= 0.0, 0.0, apart) - jnp.maximum(radius[:-1], radius[1:])
+    neg_keys, idx = jax.lax.top_k(-key, n_segments + 1)
+    idx = idx[:n_segments]
     p = jnp.asarray(p_mm, jnp.float32)
-    d = _tube_sdf(p, vol.aorta_nodes, vol.aorta_radius)
+    d = jnp.min(_round_cones(p, nodes[idx], nodes[idx + 1], radius[idx], radius[idx + 1]), 0)
+    return _aorta_and_iliacs(vol, p, d), -neg_keys[n_segments]
+
+
+def _aorta_and_iliacs(vol: Volunteer, p, d):
+    """The aorta tube's sdf ``d [...]`` blended with the iliacs' at points ``p [..., 3]``."""
     il = _smin(_tube_sdf(p, vol.iliac_nodes[0], vol.iliac_radius[0]),
                _tube_sdf(p, vol.iliac_nodes[1], vol.iliac_radius[1]), 4.0)  # 4 mm: crotch rounding
     il = jnp.where(vol.has_iliac > 0, il, FAR_MM)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,8 @@ from sim import phantom as ph
 from sim import robot as rb
 from sim import segmenter as seg
 from sim import ultrasound as us
+
+logger = logging.getLogger(__name__)
 
 MM = 1000.0  # mm per m
 
@@ -156,6 +159,7 @@ class FrameLog:
     mask_offset_mm: jax.Array  # [] same for the segmenter mask (NaN if empty), mm
     skin_mm: jax.Array  # [] skin breathing offset, mm
     tip_setpoint: jax.Array  # [3] impedance set-point, m
+    sdf_margin_mm: jax.Array  # [] the image's culled-sdf margin (us.sdf_margin_mm; inf: all segments), mm
 
 
 @struct.dataclass
@@ -305,6 +309,7 @@ def make_rollout(cfg: RolloutConfig, robot: rb.Robot | None = None):
             contact=contact, keep=keep, stopped=out.stopped, has_aorta=out.has_aorta,
             true_offset_mm=true_off, mask_offset_mm=out.centroid_offset_mm,
             skin_mm=br.skin_offset_mm(breath, t), tip_setpoint=imp.x_d,
+            sdf_margin_mm=us.sdf_margin_mm(vol, breath, Pa_T_P, t, cfg.ultrasound),
         )
         new = _Carry(d=d, imp=imp, servo=servo, vel=vel, contact_seen=contact_seen, tip_prev_mm=Pa_T_P[:3, 3])
         return new, log
@@ -441,6 +446,13 @@ def rollout_sweep(
     if host_loop is None:
         host_loop = jax.default_backend() == "cpu"
     logs = run_host_loop(rollout, key, vol, breath) if host_loop else jax.jit(rollout)(key, vol, breath)
+    margin = float(np.min(np.asarray(logs.sdf_margin_mm)))
+    if margin < ph.SDF_EXACT_BELOW_MM:
+        logger.warning("the aorta sdf over %d segments was not exact in every frame (margin %.1f < %.1f mm): "
+                    "simulating the sweep again over all of them", cfg.ultrasound.sdf_segments, margin,
+                    ph.SDF_EXACT_BELOW_MM)
+        exact = dataclasses.replace(cfg, ultrasound=dataclasses.replace(cfg.ultrasound, sdf_segments=0))
+        return rollout_sweep(exact, vol, breath, key, robot, metadata, host_loop)
     return to_sweep(cfg, logs, robot, metadata), logs
 
 

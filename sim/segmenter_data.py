@@ -166,6 +166,8 @@ def simulate_frames(presets: list[ph.Preset], n_per_volunteer: int, key: jax.Arr
     simulated ``chunk`` at a time (one compiled program per chunk size); ``progress(i, n)``
     is called after each volunteer.
     """
+    # random volunteers at random tilts: the culled sdf's margin is not checked here, so all segments
+    us_cfg = dataclasses.replace(us_cfg, sdf_segments=0)
     out = []
     for i, preset in enumerate(presets):
         vol, breath = preset.build()

@@ -73,6 +73,12 @@ class UltrasoundConfig:
       gain_db, dynamic_range_db: display gain and log-compression range.
       noise_floor: electronic noise amplitude after TGC (relative to full scale 1).
       contact_tol_mm: probe-to-skin gap still counted as contact (gel film), mm.
+      sdf_segments: aorta segments nearest the image plane that its sdf is evaluated over
+        (:func:`sim.phantom.aorta_sdf_in_plane`; 0 = all). Exact while a frame's
+        :func:`sdf_margin_mm` is at least :data:`sim.phantom.SDF_EXACT_BELOW_MM`, which
+        :func:`sim.rollout.rollout_sweep` checks (V1 and V2 need at most 23 of 63). Default 0:
+        the same images in other float rounding (~3e-6) would be new sweeps, and every
+        table was made on the full sdf; 32 makes a frame ~1.7x faster on the CPU.
     """
 
     width_px: int = 256
@@ -92,6 +98,7 @@ class UltrasoundConfig:
     dynamic_range_db: float = 50.0
     noise_floor: float = 0.004
     contact_tol_mm: float = 1.0
+    sdf_segments: int = 0
 
     def geometry(self) -> ProbeGeometry:
         return ProbeGeometry(kind="convex", width_px=self.width_px, height_px=self.height_px,
@@ -152,10 +159,25 @@ def _psf_kernel(cfg: UltrasoundConfig) -> np.ndarray:
     return (k / np.sqrt((k**2).sum())).astype(np.float32)
 
 
+def _image_plane(patient_T_P, anat_off):
+    """``(point [3], unit normal [3])`` of the image plane in rest anatomy, mm (probe y = 0)."""
+    return patient_T_P[:3, 3] - anat_off, patient_T_P[:3, 1]
+
+
+def sdf_margin_mm(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s,
+                  cfg: UltrasoundConfig) -> jax.Array:
+    """``[]`` mm: the frame's images are exact when this is at least
+    :data:`sim.phantom.SDF_EXACT_BELOW_MM` (``inf`` when every segment is evaluated)."""
+    patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
+    plane = _image_plane(patient_T_P, br.anatomy_offset_mm(breath, t_s))
+    return ph.aorta_sdf_in_plane(vol, jnp.zeros((0, 3), jnp.float32), *plane, cfg.sdf_segments)[1]
+
+
 def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundConfig):
     """Per-sample ``(tissue [L, S] int32, aorta sdf [L, S] mm, texture [L, S])``."""
     phi, rho = polar_grid(cfg)
     R, tip = patient_T_P[:3, :3], patient_T_P[:3, 3]
+    plane = _image_plane(patient_T_P, anat_off)
 
     def line(ph_rad):
         d = jnp.stack([jnp.sin(ph_rad), 0.0, jnp.cos(ph_rad)])
@@ -165,7 +187,7 @@ def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundCon
         d_geo = ph.skin_z(vol, p[:, 0], p[:, 1]) + skin_off - p[:, 2]
         depth = jnp.where(contact, d_face, d_geo)
         pa = p - anat_off
-        sd = ph.aorta_sdf(vol, pa)
+        sd = ph.aorta_sdf_in_plane(vol, pa, *plane, cfg.sdf_segments)[0]
         return ph.classify(vol, pa, depth, aorta_sd=sd), sd, ph.echo_texture(vol, pa)
 
     return jax.vmap(line)(jnp.asarray(phi, jnp.float32))
@@ -228,7 +250,8 @@ def label_image(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s,
     """``[H, W]`` int32 ground-truth label at the pixel centres: 1 = aorta, 0 = else."""
     patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
     pts = jnp.asarray(pixel_points_probe(cfg), jnp.float32) @ patient_T_P[:3, :3].T + patient_T_P[:3, 3]
-    sd = ph.aorta_sdf(vol, pts - br.anatomy_offset_mm(breath, t_s))
+    anat_off = br.anatomy_offset_mm(breath, t_s)
+    sd = ph.aorta_sdf_in_plane(vol, pts - anat_off, *_image_plane(patient_T_P, anat_off), cfg.sdf_segments)[0]
     fan = _scan_conversion(cfg)[4]
     return ((sd < 0) & fan).astype(jnp.int32)
 

@@ -38,6 +38,7 @@ ultrasound:
   height_px: 128
   n_lines: 64
   n_samples: 256
+  sdf_segments: 0        # 32: aorta sdf over the 32 segments nearest the image plane, ~1.7x faster frames, checked exact; 0: all (every table)
 segmenter:
   kind: emulated         # emulated (failures as configured below) | learned (sim/unet.py network)
   checkpoint: null       # learned: orbax checkpoint dir; null = the shipped sim/assets/segmenter_unet

@@ -136,3 +136,30 @@ def test_no_bifurcation_and_no_aneurysm_switches():
     assert float(ph.true_max_diameter_mm(v)) == pytest.approx(20.0, abs=1e-4)
     il_end = v.iliac_nodes[:, -1]
     assert np.all(np.asarray(aorta_sdf(v, il_end)) > 0)  # iliacs switched off
+
+
+@pytest.mark.parametrize("n_segments", [4, 12, 32])
+def test_sdf_over_the_segments_nearest_a_plane_is_exact_below_its_margin(v1, n_segments):
+    # tilted planes through the aneurysm, the neck and the bifurcation; in-plane points on a
+    # 100 mm x 100 mm grid. Too few segments must show up as a small margin, never as a
+    # wrong sdf below it.
+    u, w = np.meshgrid(np.linspace(-50, 50, 81), np.linspace(-50, 50, 81))
+    for frac, tilt in ((0.5, 0.0), (0.2, 0.3), (0.97, -0.25)):
+        c = ph.aorta_centreline(v1, 101)[int(frac * 100)]
+        normal = np.array([0.0, np.cos(tilt), np.sin(tilt)], np.float32)  # about the aorta's axis (y)
+        e1, e2 = np.array([1.0, 0.0, 0.0]), np.cross(normal, [1.0, 0.0, 0.0])
+        pts = jnp.asarray(np.asarray(c) + u[..., None] * e1 + w[..., None] * e2, jnp.float32)
+        truth = np.asarray(aorta_sdf(v1, pts))
+        sd, margin = jax.jit(ph.aorta_sdf_in_plane, static_argnums=4)(v1, pts, c, jnp.asarray(normal), n_segments)
+        sd, margin = np.asarray(sd), float(margin)
+        below = truth < margin - 5.0
+        np.testing.assert_allclose(sd[below], truth[below], atol=1e-4)  # float rounding of another fusion
+        assert (sd >= truth - 1e-4).all()  # fewer segments: never nearer
+        if n_segments == 32:
+            assert margin >= ph.SDF_EXACT_BELOW_MM and (truth < 0).any() and below[truth < 1.0].all()
+        if n_segments == 4:
+            assert margin < ph.SDF_EXACT_BELOW_MM  # a 50 mm aneurysm needs more than 4
+    # all segments: the plain sdf and no margin
+    sd, margin = ph.aorta_sdf_in_plane(v1, pts, c, jnp.asarray(normal), 0)
+    np.testing.assert_allclose(np.asarray(sd), truth, atol=1e-4)
+    assert np.isinf(float(margin))

@@ -71,7 +71,7 @@ def _fake_logs(n=6, H=8, W=8):
         label=np.ones((n, H, W), np.int8), W_T_E=W_T_E, W_T_P=W_T_E, t_s=0.1 * (1 + np.arange(n)),
         force_n=5 + z, force_mean_n=5 + z, button=z > 0, gate=z == 0, contact=z == 0,
         keep=np.array([0, 1, 1, 0, 1, 1], bool)[:n], stopped=z > 0, has_aorta=z == 0,
-        true_offset_mm=z, mask_offset_mm=z, skin_mm=z, tip_setpoint=W_T_E[:, :3, 3],
+        true_offset_mm=z, mask_offset_mm=z, skin_mm=z, tip_setpoint=W_T_E[:, :3, 3], sdf_margin_mm=z + np.inf,
     )
 
 
@@ -183,3 +183,26 @@ def test_full_free_sweep_covers_aorta(v1, robot, timestep_s):
     freqs = np.fft.rfftfreq(len(z), t[1] - t[0])
     peak = freqs[1:][np.argmax(np.abs(np.fft.rfft(z))[1:])]
     assert abs(1.0 / peak - float(breath.period_s)) < 0.6
+
+
+def test_a_sweep_whose_culled_sdf_was_not_exact_is_simulated_again_over_all_segments(robot, monkeypatch, caplog):
+    # the loop itself is stubbed: a culled run reports a 2 mm margin in frame 3, an exact one inf
+    ran = []
+
+    def fake_loop(rollout, key, vol, breath):
+        ran.append(rollout)
+        logs = _fake_logs()
+        if rollout.ultrasound.sdf_segments:
+            return logs.replace(sdf_margin_mm=np.where(np.arange(6) == 3, 2.0, 20.0))
+        return logs
+
+    monkeypatch.setattr(ro, "run_host_loop", fake_loop)
+    monkeypatch.setattr(ro, "make_rollout", lambda cfg, robot: cfg)
+    cfg = ro.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=32))
+    sweep, logs = ro.rollout_sweep(cfg, None, None, None, robot=robot, host_loop=True)
+    assert [r.ultrasound.sdf_segments for r in ran] == [32, 0]
+    assert np.isinf(logs.sdf_margin_mm).all() and "not exact" in caplog.text
+    ran.clear()
+    ok = ro.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=0))
+    ro.rollout_sweep(ok, None, None, None, robot=robot, host_loop=True)
+    assert len(ran) == 1

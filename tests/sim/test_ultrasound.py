@@ -143,3 +143,23 @@ def test_breathing_moves_anatomy_and_lift_off_blanks(vol):
     img, _ = SIM(vol, b, lifted, 0.0, jax.random.PRNGKey(0))
     fan = calibration.fan_mask(CFG.geometry())
     assert np.asarray(img)[fan].mean() < 0.1  # air gap: no echoes
+
+
+def test_culled_sdf_gives_the_same_frames(vol):
+    # sdf_segments=32 (checked margin) against all 63 segments: the label bit for bit, the
+    # image up to float rounding of a differently fused program
+    import dataclasses
+
+    breath = br.sample_breathing(jax.random.PRNGKey(2), br.BreathingConfig())
+    culled = dataclasses.replace(CFG, sdf_segments=32)
+    c = ph.aorta_centreline(vol, 9)
+    for i, t in ((1, 0.3), (4, 1.1), (7, 2.4)):
+        T = pose_above(vol, c[i, 0] + 3.0, c[i, 1]).at[:3, :3].multiply(1.0)
+        key = jax.random.PRNGKey(i)
+        img_a, lab_a = SIM(vol, breath, T, t, key)
+        img_b, lab_b = us.make_simulator(culled)(vol, breath, T, t, key)
+        assert int(lab_a.sum()) > 50
+        np.testing.assert_array_equal(np.asarray(lab_b), np.asarray(lab_a))
+        np.testing.assert_allclose(np.asarray(img_b), np.asarray(img_a), atol=1e-5)
+        assert float(us.sdf_margin_mm(vol, breath, T, t, culled)) >= ph.SDF_EXACT_BELOW_MM
+        assert np.isinf(float(us.sdf_margin_mm(vol, breath, T, t, CFG)))
