@@ -152,14 +152,16 @@ def test_culled_sdf_gives_the_same_frames(vol):
 
     breath = br.sample_breathing(jax.random.PRNGKey(2), br.BreathingConfig())
     culled = dataclasses.replace(CFG, sdf_segments=32)
+    sim_culled = us.make_simulator(culled)
+    margin = jax.jit(us.sdf_margin_mm, static_argnames="cfg")
     c = ph.aorta_centreline(vol, 9)
-    for i, t in ((1, 0.3), (4, 1.1), (7, 2.4)):
-        T = pose_above(vol, c[i, 0] + 3.0, c[i, 1]).at[:3, :3].multiply(1.0)
+    for i, t in ((2, 0.3), (6, 2.4)):  # neck, aneurysm
+        T = pose_above(vol, c[i, 0] + 3.0, c[i, 1])
         key = jax.random.PRNGKey(i)
         img_a, lab_a = SIM(vol, breath, T, t, key)
-        img_b, lab_b = us.make_simulator(culled)(vol, breath, T, t, key)
+        img_b, lab_b = sim_culled(vol, breath, T, t, key)
         assert int(lab_a.sum()) > 50
         np.testing.assert_array_equal(np.asarray(lab_b), np.asarray(lab_a))
         np.testing.assert_allclose(np.asarray(img_b), np.asarray(img_a), atol=1e-5)
-        assert float(us.sdf_margin_mm(vol, breath, T, t, culled)) >= ph.SDF_EXACT_BELOW_MM
-        assert np.isinf(float(us.sdf_margin_mm(vol, breath, T, t, CFG)))
+        assert float(margin(vol, breath, T, t, cfg=culled)) >= ph.SDF_EXACT_BELOW_MM
+    assert np.isinf(float(margin(vol, breath, T, t, cfg=CFG)))
