@@ -21,12 +21,12 @@ want time_to_quality && run time_to_quality ${LIM_TQ:-100} bench/time_to_quality
   --batch 16384 --px-steps 3000 --chunk 100 --max-s 15 --json "$OUT/time_to_quality.json"
 # issue 4: robot-loop frame time against physics substeps (dt) and solver iterations; issue 3: one
 # frame per volunteer per call (the robot loop's granularity), 256 px
-want sim_substeps && run sim_substeps ${LIM_SS:-200} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
+want sim_substeps && run sim_substeps ${LIM_SS:-200} bench/sim_rollout.py --frames 100 --px 128 --volunteers 8 \
   --host-loop off --timesteps ${SS_DT:-0.002 0.004 0.01}
-want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_throughput.py --frames 100 --px 128 --volunteers 8 \
+want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_rollout.py --frames 100 --px 128 --volunteers 8 \
   --host-loop off --timesteps 0.004 --solver-iterations 4 --ls-iterations 8
 # issue 4's last missing number: 1, 8, 32 volunteers' 60 s sweeps at sim=fast_physics's 4 ms step
-want sim_cohort && run sim_cohort ${LIM_SC:-150} bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 8 32 \
+want sim_cohort && run sim_cohort ${LIM_SC:-150} bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 8 32 \
   --host-loop off --timesteps 0.004
 want sim_images_1f && run sim_images_1f ${LIM_I1:-60} bench/sim_images.py --frames 1 --volunteers 8 --repeats 20
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \

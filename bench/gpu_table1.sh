@@ -31,6 +31,6 @@ done
 rm -rf "$OUT/$NAME"
 if [ "${SIM_BENCH:-1}" = 1 ]; then
   (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
-  (timeout 120 python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_throughput.txt")
+  (timeout 120 python bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_rollout.txt")
 fi
 cat "$OUT/stages.txt"

@@ -15,7 +15,7 @@ export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=fa
 GRAPHS="--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL --xla_gpu_graph_min_graph_size=1"
 TRITON="--xla_gpu_triton_gemm_any=true"
 sim() { local name=$1 flags=$2; shift 2; local t0=$SECONDS
-  XLA_FLAGS="$flags" timeout -k 5 "${LIM_SIM:-100}" python bench/sim_throughput.py --frames "${FRAMES:-100}" \
+  XLA_FLAGS="$flags" timeout -k 5 "${LIM_SIM:-100}" python bench/sim_rollout.py --frames "${FRAMES:-100}" \
     --px 128 --volunteers 1 8 "$@" > "$OUT/sim_$name.log" 2>&1
   echo "sim_$name rc=$? $((SECONDS - t0)) s flags='$flags'" | tee -a "$OUT/stages.txt"
   grep '^{' "$OUT/sim_$name.log" | sed "s/^/sim_$name /" | tee -a "$OUT/summary.txt"; }

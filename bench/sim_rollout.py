@@ -1,7 +1,7 @@
 """Simulated seconds per wall second of the closed robotic-ultrasound loop (issue 4).
 
-    python bench/sim_throughput.py --frames 600 --px 128 --volunteers 1 [8 32] [--host-loop auto|on|off]
-        [--timesteps 0.002 0.004 ...] [--solver-iterations N] [--ls-iterations N]
+    python bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 [8 32] [--host-loop auto|on|off]
+        [--timesteps 0.002 0.004 ...] [--solver-iterations N] [--ls-iterations N] [--sdf-segments K]
 
 Two paths, as :func:`sim.rollout.rollout_sweep` runs them:
 
