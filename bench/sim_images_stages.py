@@ -21,15 +21,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from sim import breathing as br
 from sim import phantom as ph
 from sim import ultrasound as us
+from sim_images import timeit  # bench/ is the script's directory
 
 
 def stage_fns(cfg: us.UltrasoundConfig) -> dict:
@@ -47,16 +46,6 @@ def stage_fns(cfg: us.UltrasoundConfig) -> dict:
         "label": lambda vol, breath, pose, t, key, polar: us.label_image(vol, breath, pose, t, cfg),
         "frame": lambda vol, breath, pose, t, key, polar: us.simulate_frame(vol, breath, pose, t, key, cfg),
     }
-
-
-def best_time(f, args, repeats: int) -> float:
-    jax.block_until_ready(f(*args))
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(f(*args))
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main() -> None:
@@ -86,7 +75,7 @@ def main() -> None:
         f1, fv = jax.jit(f), jax.jit(jax.vmap(f))
         cost = f1.lower(*one).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, list) else cost
-        t1, tv = best_time(f1, one, a.repeats), best_time(fv, batched, a.repeats)
+        t1, tv = timeit(f1, *one, repeats=a.repeats), timeit(fv, *batched, repeats=a.repeats)
         print(f"{name:10s} {t1 * 1e3:9.3f} {tv * 1e3:10.3f} {t1 * V / tv:6.2f}  "
               f"{cost.get('flops', 0.0) / 1e9:9.3f} {cost.get('bytes accessed', 0.0) / 1e6:8.1f}", flush=True)
 
