@@ -449,8 +449,8 @@ def rollout_sweep(
     margin = float(np.min(np.asarray(logs.sdf_margin_mm)))
     if margin < ph.SDF_EXACT_BELOW_MM:
         logger.warning("the aorta sdf over %d segments was not exact in every frame (margin %.1f < %.1f mm): "
-                    "simulating the sweep again over all of them", cfg.ultrasound.sdf_segments, margin,
-                    ph.SDF_EXACT_BELOW_MM)
+                       "simulating the sweep again over all of them", cfg.ultrasound.sdf_segments, margin,
+                       ph.SDF_EXACT_BELOW_MM)
         exact = dataclasses.replace(cfg, ultrasound=dataclasses.replace(cfg.ultrasound, sdf_segments=0))
         return rollout_sweep(exact, vol, breath, key, robot, metadata, host_loop)
     return to_sweep(cfg, logs, robot, metadata), logs
