@@ -29,6 +29,10 @@ want sim_solver && run sim_solver ${LIM_SV:-60} bench/sim_rollout.py --frames 10
 want sim_cohort && run sim_cohort ${LIM_SC:-150} bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 8 32 \
   --host-loop off --timesteps 0.004
 want sim_images_1f && run sim_images_1f ${LIM_I1:-60} bench/sim_images.py --frames 1 --volunteers 8 --repeats 20
+# issue 3: which stage of a frame grows with the volunteers, and the aorta sdf over its 32 nearest segments
+want sim_stages && run sim_stages ${LIM_ST:-110} bench/sim_images_stages.py --volunteers 8 --repeats 20
+want sim_images_1f_k32 && run sim_images_1f_k32 ${LIM_I1:-60} bench/sim_images.py --frames 1 --volunteers 8 --repeats 20 \
+  --sdf-segments 32
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
-for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096 sim_substeps sim_solver sim_cohort sim_images_1f; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done
+for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096 sim_substeps sim_solver sim_cohort sim_images_1f sim_stages sim_images_1f_k32; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done
