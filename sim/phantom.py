@@ -387,10 +387,9 @@ def aorta_sdf_in_plane(vol: Volunteer, p_mm, plane_point, plane_normal, n_segmen
     Returns:
       ``(sdf [...] mm, margin [] mm)``.
     """
-    nodes, radius = vol.aorta_nodes, vol.aorta_radius
-    n_seg = nodes.shape[0] - 1
-    if _labelmap(vol) is not None or n_segments <= 0 or n_segments >= n_seg:
+    if _labelmap(vol) is not None or n_segments <= 0 or n_segments >= vol.aorta_nodes.shape[0] - 1:
         return aorta_sdf(vol, p_mm), jnp.float32(jnp.inf)
+    nodes, radius = vol.aorta_nodes, vol.aorta_radius
     h = (nodes - plane_point) @ plane_normal  # [N] signed node heights over the plane
     apart = jnp.minimum(jnp.abs(h[:-1]), jnp.abs(h[1:]))
     key = jnp.where(h[:-1] * h[1:] <= 0.0, 0.0, apart) - jnp.maximum(radius[:-1], radius[1:])

@@ -252,6 +252,10 @@ def test_bmode_frame_over_the_tube(vol, setup):
     assert label.sum() * sx * sy == pytest.approx(np.pi * R_MM**2, rel=0.25)
     pts = us.pixel_points_probe(cfg) @ np.asarray(pose)[:3, :3].T + np.asarray(pose)[:3, 3]
     sd = np.asarray(ph.aorta_sdf(vol, pts))
+    # a map's sdf is a grid, not segments: the culled query falls back to it, with no margin
+    sd_in_plane, margin = ph.aorta_sdf_in_plane(vol, pts, pose[:3, 3], pose[:3, 1], 32)
+    np.testing.assert_array_equal(np.asarray(sd_in_plane), sd)
+    assert np.isinf(float(margin))
     lumen, around = sd < -5.0, (image > 0) & (sd > 5.0) & (sd < 15.0)
     assert lumen.sum() > 10 and image[lumen].mean() < 0.6 * image[around].mean()  # anechoic blood
 
