@@ -68,7 +68,7 @@ def main() -> None:
     batched = (vols, breaths, poses, ts, keys, polars)
     one = jax.tree.map(lambda x: x[0], batched)
     print(f"{'stage':10s} {'1 vol ms':>9s} {f'{V} vols ms':>10s} {'gain':>6s}  {'GFLOP (1)':>9s} {'MB (1)':>8s}")
-    stages = [(f"{n}", f) for n, f in stage_fns(cfg).items()]
+    stages = list(stage_fns(cfg).items())
     stages += [(f"{n}_k{a.sdf_segments}", f) for n, f in stage_fns(dataclasses.replace(cfg, sdf_segments=a.sdf_segments)).items()
                if n != "convert"]
     for name, f in stages:

@@ -366,7 +366,8 @@ def aorta_sdf(vol: Volunteer, p_mm) -> jax.Array:
     """Signed distance (mm, < 0 inside) to the aorta's outer wall at rest points ``p [..., 3]``."""
     if (lm := _labelmap(vol)) is not None:
         return lm.aorta_sdf(vol, p_mm)
-    return _aorta_and_iliacs(vol, jnp.asarray(p_mm, jnp.float32), _tube_sdf(p_mm, vol.aorta_nodes, vol.aorta_radius))
+    p = jnp.asarray(p_mm, jnp.float32)
+    return _aorta_and_iliacs(vol, p, _tube_sdf(p, vol.aorta_nodes, vol.aorta_radius))
 
 
 def aorta_sdf_in_plane(vol: Volunteer, p_mm, plane_point, plane_normal, n_segments: int):
@@ -387,17 +388,27 @@ def aorta_sdf_in_plane(vol: Volunteer, p_mm, plane_point, plane_normal, n_segmen
     Returns:
       ``(sdf [...] mm, margin [] mm)``.
     """
-    if _labelmap(vol) is not None or n_segments <= 0 or n_segments >= vol.aorta_nodes.shape[0] - 1:
-        return aorta_sdf(vol, p_mm), jnp.float32(jnp.inf)
+    idx, margin = segments_nearest_plane(vol, plane_point, plane_normal, n_segments)
+    if idx is None:
+        return aorta_sdf(vol, p_mm), margin
     nodes, radius = vol.aorta_nodes, vol.aorta_radius
-    h = (nodes - plane_point) @ plane_normal  # [N] signed node heights over the plane
-    apart = jnp.minimum(jnp.abs(h[:-1]), jnp.abs(h[1:]))
-    key = jnp.where(h[:-1] * h[1:] <= 0.0, 0.0, apart) - jnp.maximum(radius[:-1], radius[1:])
-    neg_keys, idx = jax.lax.top_k(-key, n_segments + 1)
-    idx = idx[:n_segments]
     p = jnp.asarray(p_mm, jnp.float32)
     d = jnp.min(_round_cones(p, nodes[idx], nodes[idx + 1], radius[idx], radius[idx + 1]), 0)
-    return _aorta_and_iliacs(vol, p, d), -neg_keys[n_segments]
+    return _aorta_and_iliacs(vol, p, d), margin
+
+
+def segments_nearest_plane(vol: Volunteer, plane_point, plane_normal, n_segments: int):
+    """``(idx [n_segments] int32, margin [] mm)``: the aorta segments :func:`aorta_sdf_in_plane`
+    keeps for a plane and its margin; ``(None, inf)`` when it keeps them all (``n_segments``
+    0 or at least the aorta's, or a label-map volunteer, whose sdf is a grid)."""
+    if _labelmap(vol) is not None or n_segments <= 0 or n_segments >= vol.aorta_nodes.shape[0] - 1:
+        return None, jnp.float32(jnp.inf)
+    h = (vol.aorta_nodes - plane_point) @ plane_normal  # [N] signed node heights over the plane
+    apart = jnp.minimum(jnp.abs(h[:-1]), jnp.abs(h[1:]))
+    r = vol.aorta_radius
+    key = jnp.where(h[:-1] * h[1:] <= 0.0, 0.0, apart) - jnp.maximum(r[:-1], r[1:])
+    neg_keys, idx = jax.lax.top_k(-key, n_segments + 1)
+    return idx[:n_segments], -neg_keys[n_segments]
 
 
 def _aorta_and_iliacs(vol: Volunteer, p, d):

@@ -168,11 +168,9 @@ def sdf_margin_mm(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_
                   cfg: UltrasoundConfig) -> jax.Array:
     """``[]`` mm: the frame's images are exact when this is at least
     :data:`sim.phantom.SDF_EXACT_BELOW_MM` (``inf`` when every segment is evaluated)."""
-    if cfg.sdf_segments <= 0:
-        return jnp.float32(jnp.inf)
     patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
     plane = _image_plane(patient_T_P, br.anatomy_offset_mm(breath, t_s))
-    return ph.aorta_sdf_in_plane(vol, jnp.zeros((0, 3), jnp.float32), *plane, cfg.sdf_segments)[1]
+    return ph.segments_nearest_plane(vol, *plane, cfg.sdf_segments)[1]
 
 
 def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundConfig):
