@@ -18,7 +18,7 @@ of [-1, 1]^3 with random targets:
 - ``fit_slice``: the real fit's slice step (``make_fit``, in-fan pixels, ``bench/fit_throughput``'s
   ``slicefan``) for reference, batch gathering and ``lax.cond`` included.
 
-Prints ms per iteration, XLA's flops and bytes per iteration, the kernels of the compiled
+Prints ms per iteration, XLA's flops and bytes of one iteration, the kernels of the compiled
 ``step`` (fusions, custom calls: the gemms) and writes its optimised HLO (``--hlo``) to read which
 elementwise ops XLA fused where.
 
@@ -77,7 +77,8 @@ def sgd_nudge(params, grads):
 
 
 def build_parts(cfg: ModelConfig, batch: int, iters: int):
-    """``{part: (compiled_loop, carry)}`` for every part but ``fit_slice``."""
+    """``{part: (looped, body, carry)}`` for every part but ``fit_slice``: ``looped`` runs ``iters``
+    bodies in one compiled loop."""
     init, apply = make_field(cfg)
     params = init(jax.random.PRNGKey(0))
     k = jax.random.split(jax.random.PRNGKey(1), 3)
@@ -129,34 +130,31 @@ def build_parts(cfg: ModelConfig, batch: int, iters: int):
     heads = 1 + cfg.num_classes
 
     def gemms(ws):
-        """Forward z = h W, backward dh = dz W^T and dW = h^T dz, per layer and for the heads."""
+        """Forward z = h W, backward dh = dz W^T and dW = h^T dz, per layer and for the heads, each
+        product in the operands' dtype as the model's (f32 accumulation either way). Until
+        2026-12-15 16:00 (the first GPU run) the products wrote float32: an upper bound."""
         out = []
         for i, w in enumerate(ws[:-1]):
             h, dz = acts[i], acts[i + 1]
-            z = jnp.dot(h, w, preferred_element_type=jnp.float32)
-            dh = jnp.dot(dz, w.T, preferred_element_type=jnp.float32)
-            dw = jnp.dot(h.T, dz, preferred_element_type=jnp.float32)
-            out.append(w + 1e-12 * (dw + jnp.sum(z) + jnp.sum(dh)).astype(w.dtype))
+            z = jnp.dot(h, w)
+            dh = jnp.dot(dz, w.T)
+            dw = jnp.dot(h.T, dz)
+            out.append(w + (1e-12 * (dw + jnp.sum(z, dtype=jnp.float32) + jnp.sum(dh, dtype=jnp.float32))).astype(w.dtype))
         hw = ws[-1]
-        zh = jnp.dot(acts[-1], hw, preferred_element_type=jnp.float32)
-        dhh = jnp.dot(zh.astype(dt), hw.T, preferred_element_type=jnp.float32)
-        dwh = jnp.dot(acts[-1].T, zh.astype(dt), preferred_element_type=jnp.float32)
-        out.append(hw + 1e-12 * (dwh + jnp.sum(dhh)).astype(hw.dtype))
+        zh = jnp.dot(acts[-1], hw)
+        dhh = jnp.dot(zh, hw.T)
+        dwh = jnp.dot(acts[-1].T, zh)
+        out.append(hw + (1e-12 * (dwh + jnp.sum(dhh, dtype=jnp.float32))).astype(hw.dtype))
         return out
 
     ws = [jax.random.normal(jax.random.PRNGKey(30 + i), (a, b), jnp.float32).astype(jnp.float32 if i == 0 else dt)
           for i, (a, b) in enumerate(zip(dims[:-1], dims[1:]))]
     ws.append(jax.random.normal(jax.random.PRNGKey(40), (cfg.width, heads), jnp.float32).astype(dt))
     zero = jnp.zeros((), jnp.float32)
-    return {
-        "encode": (loop(encode, iters), zero),
-        "forward": (loop(forward, iters), zero),
-        "grad": (loop(grad_with(sine_loss), iters), params),
-        "step": (loop(step, iters), (params, opt.init(params))),
-        "adam": (loop(adam, iters), (params, opt.init(params))),
-        "grad_linear": (loop(grad_with(lin_loss), iters), params),
-        "gemms": (loop(gemms, iters), ws),
-    }
+    bodies = {"encode": (encode, zero), "forward": (forward, zero), "grad": (grad_with(sine_loss), params),
+              "step": (step, (params, opt.init(params))), "adam": (adam, (params, opt.init(params))),
+              "grad_linear": (grad_with(lin_loss), params), "gemms": (gemms, ws)}
+    return {k: (loop(b, iters), b, c) for k, (b, c) in bodies.items()}
 
 
 def kernel_counts(hlo: str) -> dict[str, int]:
@@ -167,10 +165,13 @@ def kernel_counts(hlo: str) -> dict[str, int]:
             "cosine_in_fusions": len(re.findall(r"\bcosine\(", hlo))}
 
 
-def time_part(fn, carry, repeats: int, iters: int) -> dict:
-    compiled = fn.lower(carry).compile()
-    cost = compiled.cost_analysis()
+def time_part(looped, body, carry, repeats: int, iters: int) -> dict:
+    """ms per body, and XLA's cost of ONE body compiled alone (a loop's cost analysis counts its body
+    once, not per trip). On a GPU the gemms are cuBLAS custom calls, which XLA's cost analysis does
+    not count: read its flops and bytes as those of the elementwise ops around them."""
+    cost = jax.jit(body).lower(carry).compile().cost_analysis()
     cost = cost[0] if isinstance(cost, (list, tuple)) else (cost or {})
+    compiled = looped.lower(carry).compile()
     t0 = time.perf_counter()
     carry = common.block(compiled(carry))
     first = time.perf_counter() - t0
@@ -181,8 +182,8 @@ def time_part(fn, carry, repeats: int, iters: int) -> dict:
         times.append(time.perf_counter() - t0)
     dt = float(np.median(times))
     return {"ms": 1e3 * dt / iters, "first_s": first, "spread": float((max(times) - min(times)) / dt),
-            "gflop_per_iter": float(cost.get("flops", 0.0)) / iters / 1e9,
-            "gbytes_per_iter": float(cost.get("bytes accessed", 0.0)) / iters / 1e9}, compiled
+            "xla_gflop": float(cost.get("flops", 0.0)) / 1e9,
+            "xla_gbytes": float(cost.get("bytes accessed", 0.0)) / 1e9}, compiled
 
 
 def fit_slice_ms(cfg: ModelConfig, frames: int, px: int, repeats: int) -> dict:
@@ -234,12 +235,12 @@ def main() -> None:
                 r["tflops_dense"] = flop / (r["ms"] / 1e3) / 1e12
             result["rows"].append(r)
             common.write_json(args.json, result)
-            print(common.table([r], ["dtype", "part", "ms", "tflops_dense", "gflop_per_iter", "gbytes_per_iter",
+            print(common.table([r], ["dtype", "part", "ms", "tflops_dense", "xla_gflop", "xla_gbytes",
                                      "first_s", "spread"]), flush=True)
     jax.config.update("jax_default_matmul_precision", None)
     print(f"\n== fit step parts, batch {args.batch}, PE L={args.freqs} + SIREN {args.depth}x{args.width}, on",
           result["device_kind"] or result["device"])
-    print(common.table(result["rows"], ["dtype", "part", "ms", "tflops_dense", "gflop_per_iter", "gbytes_per_iter",
+    print(common.table(result["rows"], ["dtype", "part", "ms", "tflops_dense", "xla_gflop", "xla_gbytes",
                                         "fusions", "custom_calls", "sine_in_fusions", "cosine_in_fusions"]))
     common.write_json(args.json, result)
 
