@@ -6,12 +6,15 @@
 #   VOLS=v1 SCANS=free bash bench/gpu_table1.sh       (OUT set by the device tool)
 # One cell per call since the sweeps cover the whole aneurysm (session 7): the paper schedule
 # is 1000 epochs over 117-125 (free) or 189-206 (breath-hold) training slices, at ~2.1 ms a slice
-# step (tf32, in-fan pixels, H100: bench/NOTES.md) ~4-7 min of fit, plus the sweep's simulation.
+# step (tf32, in-fan pixels, H100: bench/NOTES.md) ~4-7 min of fit, 1.1 ms in bf16 (2.3-3.7 min),
+# plus the sweep's simulation (~1 min).
 set -u
 OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
 # NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
-# NAME=table1_paper_lr1e-4_bf16 EXTRA="train.lr=1e-4 inr.dtype=bfloat16": the next call (session 11):
-#   lr 1e-4 trains this network on our sweeps (lr 1e-3 collapses), bf16 fits 2.4x faster than tf32
+# The experiment sets lr 1e-4 and bf16 since session 13 (run then as NAME=table1_paper_lr1e-4_bf16
+# EXTRA="train.lr=1e-4 inr.dtype=bfloat16"). Its training loss rises after epoch 50-100; next, one
+# cell each (VOLS=v1 SCANS=free): is it bf16's? NAME=table1_paper_tf32 EXTRA=inr.dtype=float32
+# (~5.5 min); a decaying lr? NAME=table1_paper_cosine EXTRA=train.lr_final_factor=0.01 (~3.5 min)
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache

@@ -34,9 +34,13 @@ class ModelConfig:
       num_classes: M, label classes including background.
       dtype: compute dtype of the hidden layers and heads, ``"float32"`` (default) or
         ``"bfloat16"``. Parameters (the optimiser's master weights) stay float32 either way;
-        with bfloat16 the matmul operands and stored activations are bfloat16 (half the
-        activation bytes), while the first layer, every sine argument and the loss stay float32
-        (``omega0 * z`` reaches tens of radians, where a bfloat16 spacing of 0.25 rad is noise).
+        with bfloat16 the matmul operands, their outputs ``z`` and the stored activations are
+        bfloat16 (half the activation bytes), while the first layer, the product ``omega0 * z``,
+        the sine and the loss are float32. ``z`` itself is rounded to bfloat16 by its matmul
+        (relative error up to 2^-9), so a hidden sine's argument carries a phase error up to
+        ``omega0 |z| 2^-9`` (0.06 rad where ``omega0 z`` is 30 rad). The paper preset's training
+        loss rises after epoch 50-100 in bfloat16 on the H100 (bench/NOTES.md, session 13);
+        whether this rounding is the cause is not yet measured.
     """
 
     num_freqs: int = 10
@@ -73,7 +77,7 @@ class SineLayer(nn.Module):
             bias_init=_uniform(1.0 / math.sqrt(fan_in)), dtype=jnp.dtype(self.dtype),
         )
         z = dense(x)
-        # The sine is evaluated in float32 whatever the compute dtype; only its result is rounded.
+        # omega0 * z and the sine are float32 whatever the compute dtype (z arrives rounded to it).
         return jnp.sin(self.omega0 * z.astype(jnp.float32)).astype(z.dtype)
 
 
