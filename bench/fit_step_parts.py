@@ -29,7 +29,6 @@ elementwise ops XLA fused where.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import re
 import sys
 import time
@@ -221,7 +220,7 @@ def main() -> None:
         built = build_parts(cfg, args.batch, args.iters)
         for part in parts:
             if part == "fit_slice":
-                r = fit_slice_ms(dataclasses.replace(cfg), args.frames, args.px, args.repeats)
+                r = fit_slice_ms(cfg, args.frames, args.px, args.repeats)
             else:
                 r, compiled = time_part(*built[part], args.repeats, args.iters)
                 if part == "step":
