@@ -38,9 +38,8 @@ class ModelConfig:
         bfloat16 (half the activation bytes), while the first layer, the product ``omega0 * z``,
         the sine and the loss are float32. ``z`` itself is rounded to bfloat16 by its matmul
         (relative error up to 2^-9), so a hidden sine's argument carries a phase error up to
-        ``omega0 |z| 2^-9`` (0.06 rad where ``omega0 z`` is 30 rad). The paper preset's training
-        loss rises after epoch 50-100 in bfloat16 on the H100 (bench/NOTES.md, session 13);
-        whether this rounding is the cause is not yet measured.
+        ``omega0 |z| 2^-9`` (0.06 rad where ``omega0 z`` is 30 rad). Not the cause of the paper
+        preset's rising training loss: float32 rises alike (bench/NOTES.md, session 13).
     """
 
     num_freqs: int = 10
