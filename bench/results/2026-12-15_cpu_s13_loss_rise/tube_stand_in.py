@@ -1,6 +1,10 @@
-"""Does the paper network's training loss drift up under a long constant-lr slice schedule? CPU."""
+"""Does the paper network's training loss drift up under a long constant-lr slice schedule? CPU.
+
+    python bench/results/2026-12-15_cpu_s13_loss_rise/tube_stand_in.py DTYPE LR_FINAL_FACTOR EPOCHS FRAMES PX [WIDTH] [SPECKLE]
+"""
 import sys, time, json, dataclasses
-sys.path.insert(0, "/work/main/bench")
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # bench/
 import jax, numpy as np
 import common
 from inrjax.inr.siren import ModelConfig
@@ -32,4 +36,4 @@ for c in range(epochs // ch):
     m = {k: float(v) for k, v in m.items()}
     out.append({"epoch": (c + 1) * ch, **m})
     print(dtype, lrf, (c + 1) * ch, round(m["ce"], 5), round(m["mse"], 5), round(time.time() - t0), flush=True)
-json.dump(out, open(f"/tmp/drift/{dtype}_{lrf}_{width}_{noise}.json", "w"))
+json.dump(out, open(f"tube_{dtype}_{lrf}_{width}_{noise}.json", "w"))
