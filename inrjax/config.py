@@ -73,6 +73,11 @@ class TrainSchema:
     semantic_lambda: float = 1.0
     checkpoint_every: int = 1
     slab_mm: float = 2.0  # the `fast` preset's (configs/train/fast.yaml); the paper's is 0
+    grad_clip_norm: float = 0.0  # clip the gradient's global norm before Adam; 0: off
+
+    def __post_init__(self):
+        if not self.grad_clip_norm >= 0:
+            raise ValueError(f"train.grad_clip_norm: must be >= 0 (0: off), got {self.grad_clip_norm!r}")
 
 
 @dataclass

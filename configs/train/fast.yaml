@@ -12,3 +12,4 @@ semantic_lambda: 1.0
 # the tuning volunteers r1-r3 (experiment=select_slab: mean INR ASSD 0.59 mm at 0 -> 0.44 at 2 mm).
 slab_mm: 2.0
 checkpoint_every: 2
+grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)

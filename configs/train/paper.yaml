@@ -9,3 +9,4 @@ lr_final_factor: 1.0
 semantic_lambda: 1.0
 slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
 checkpoint_every: 10
+grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)

@@ -54,6 +54,9 @@ class TrainConfig:
         plane's normal (0: on the plane, the paper). A real probe's elevational beam is a few
         mm thick; the offset also carries each frame's labels into the gaps between frames,
         where the field is otherwise unconstrained.
+      grad_clip_norm: clip the gradient's global norm to this before Adam (0: off, the default).
+        The paper network's loss spikes and then rises on long constant-lr schedules
+        (bench/NOTES.md, session 13); clipping bounds how far one large gradient moves Adam.
     """
 
     batch: Literal["slice", "pixels"] = "pixels"
@@ -66,6 +69,7 @@ class TrainConfig:
     semantic_lambda: float = 1.0
     checkpoint_every: int = 1
     slab_mm: float = 0.0
+    grad_clip_norm: float = 0.0
 
 
 @flax.struct.dataclass
@@ -138,7 +142,10 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
         frac = jnp.minimum(count / max(decay_steps, 1), 1.0)
         return -hyper.lr * (alpha + (1 - alpha) * 0.5 * (1 + jnp.cos(jnp.pi * frac)))
 
-    return optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(scale))
+    adam = [optax.scale_by_adam(), optax.scale_by_schedule(scale)]
+    if cfg.grad_clip_norm > 0:
+        adam.insert(0, optax.clip_by_global_norm(cfg.grad_clip_norm))
+    return optax.chain(*adam)
 
 
 def off_plane(T: jnp.ndarray, world: jnp.ndarray, key: jax.Array, slab_mm: float) -> jnp.ndarray:

@@ -108,3 +108,34 @@ def test_bad_schedule_is_refused():
         make_fit(TINY, TrainConfig(steps=25, steps_per_chunk=10), 5, (8, 8))
     with pytest.raises(ValueError, match="train.batch"):
         make_fit(TINY, TrainConfig(batch="rays"), 5, (8, 8))
+
+
+def test_grad_clip_norm_clips_before_adam():
+    """With ``grad_clip_norm = c`` Adam sees every gradient rescaled to global norm <= c: two steps,
+    a unit gradient then a ~1000x one, give the updates of the unclipped optimiser fed the
+    rescaled gradients; off (0), the optimiser is the plain chain, state and updates alike."""
+    params = {"w": jnp.zeros(3), "b": jnp.zeros(2)}
+    g1 = {"w": jnp.array([0.6, 0.0, 0.0]), "b": jnp.array([0.0, 0.8])}  # norm 1
+    g2 = {"w": jnp.array([-800.0, 0.0, 600.0]), "b": jnp.array([600.0, 0.0])}  # norm 1166, shares w[0] with g1
+    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
+
+    def updates(cfg, grads):
+        opt = train_lib.make_optimizer(hyper, cfg, decay_steps=10)
+        state, out = opt.init(params), []
+        for g in grads:
+            u, state = opt.update(g, state, params)
+            out.append(u)
+        return out
+
+    clipped = updates(TrainConfig(grad_clip_norm=2.0), [g1, g2])
+    norm2 = float(np.sqrt(sum(float(jnp.sum(x**2)) for x in jax.tree.leaves(g2))))
+    by_hand = updates(TrainConfig(), [g1, jax.tree.map(lambda x: x * 2.0 / norm2, g2)])
+    plain = updates(TrainConfig(), [g1, g2])
+    for a, b in zip(clipped, by_hand):
+        jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=1e-6, atol=1e-9), a, b)
+    assert not np.allclose(clipped[1]["w"], plain[1]["w"])  # the clip changed the second step
+    import optax  # off: the chain of every run before the option, so old checkpoints still load
+
+    off = train_lib.make_optimizer(hyper, TrainConfig(grad_clip_norm=0.0), 10)
+    before = optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(lambda count: -1e-2))
+    assert jax.tree.structure(off.init(params)) == jax.tree.structure(before.init(params))
