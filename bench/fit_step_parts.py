@@ -38,7 +38,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 import common  # noqa: E402
@@ -174,12 +173,7 @@ def time_part(looped, body, carry, repeats: int, iters: int) -> dict:
     t0 = time.perf_counter()
     carry = common.block(compiled(carry))
     first = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        carry = common.block(compiled(carry))
-        times.append(time.perf_counter() - t0)
-    dt = float(np.median(times))
+    dt, times = common.median_time(lambda: compiled(carry), repeats, warmup=0)  # carry is not donated
     return {"ms": 1e3 * dt / iters, "first_s": first, "spread": float((max(times) - min(times)) / dt),
             "xla_gflop": float(cost.get("flops", 0.0)) / 1e9,
             "xla_gbytes": float(cost.get("bytes accessed", 0.0)) / 1e9}, compiled

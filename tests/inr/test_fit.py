@@ -5,6 +5,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 
 from inrjax.data.synthetic import default_geometry, tube_sweep
@@ -128,14 +129,12 @@ def test_grad_clip_norm_clips_before_adam():
         return out
 
     clipped = updates(TrainConfig(grad_clip_norm=2.0), [g1, g2])
-    norm2 = float(np.sqrt(sum(float(jnp.sum(x**2)) for x in jax.tree.leaves(g2))))
-    by_hand = updates(TrainConfig(), [g1, jax.tree.map(lambda x: x * 2.0 / norm2, g2)])
+    by_hand = updates(TrainConfig(), [g1, jax.tree.map(lambda x: x * 2.0 / optax.global_norm(g2), g2)])
     plain = updates(TrainConfig(), [g1, g2])
     for a, b in zip(clipped, by_hand):
         jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=1e-6, atol=1e-9), a, b)
     assert not np.allclose(clipped[1]["w"], plain[1]["w"])  # the clip changed the second step
-    import optax  # off: the chain of every run before the option, so old checkpoints still load
-
+    # off: the chain of every run before the option, so old checkpoints still load
     off = train_lib.make_optimizer(hyper, TrainConfig(grad_clip_norm=0.0), 10)
     before = optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(lambda count: -1e-2))
     assert jax.tree.structure(off.init(params)) == jax.tree.structure(before.init(params))
