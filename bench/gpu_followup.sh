@@ -35,6 +35,9 @@ want sim_images_1f_k32 && run sim_images_1f_k32 ${LIM_I1:-60} bench/sim_images.p
   --sdf-segments 32
 # issue 8: where a paper-model step spends its time (step taken apart; optimised HLO of the step kept)
 want fit_parts && run fit_parts ${LIM_FP:-150} bench/fit_step_parts.py --hlo "$OUT/fit_step_hlo" --json "$OUT/fit_parts.json"
+# issue 8: the fused Pallas SIREN layer (inrjax/inr/fused_siren.py) against XLA, bf16 paper-model step
+want fit_fused && run fit_fused ${LIM_FF:-130} bench/fit_fused.py --dtypes bfloat16 --block-rows 64,128 --num-warps 4,8 \
+  --repeats 3 --json "$OUT/fit_fused.json"
 want cohort_4096 && run cohort_4096 ${LIM_CS:-50} bench/cohort_scaling.py --volunteers 1,8 --batches 4096 --steps 100 --chunk 50 \
   --frames 32 --px 128 --json "$OUT/cohort_4096.json"
-for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096 sim_substeps sim_solver sim_cohort sim_images_1f sim_stages sim_images_1f_k32 fit_parts; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done
+for f in stages sim_images_8f fit_accuracy time_to_quality cohort_4096 sim_substeps sim_solver sim_cohort sim_images_1f sim_stages sim_images_1f_k32 fit_parts fit_fused; do echo "--- $f"; [ -e "$OUT/$f.log" ] || [ -e "$OUT/$f.txt" ] && grep -v -i warp "$OUT/$f".* | tail -14; done

@@ -13,10 +13,11 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
 # The experiment sets lr 1e-4 and bf16 since session 13 (run then as NAME=table1_paper_lr1e-4_bf16
 # EXTRA="train.lr=1e-4 inr.dtype=bfloat16"). Its training loss rises after epoch 50-100, in float32
-# as in bf16 and with any batching (CPU, 64 px: bench/NOTES.md session 13). Next, one cell each
-# (VOLS=v1 SCANS=free): NAME=table1_paper_lr3e-5_clip1 EXTRA="train.lr=3e-5 train.grad_clip_norm=1.0"
-# (~3.5 min; on the CPU it removes the spike), then the control NAME=table1_paper_tf32
-# EXTRA=inr.dtype=float32 (~5.5 min)
+# as in bf16 and with any batching (CPU, 64 px: bench/NOTES.md session 13). With lr 3e-5 and a clip of 1.0
+# it falls 15x lower but still spikes every ~35 epochs, also under a cosine decay (session 14). Next,
+# one cell each (VOLS=v1 SCANS=free, ~4 min): NAME=table1_paper_lr3e-5_clip1_cos
+# EXTRA="train.lr=3e-5 train.grad_clip_norm=1.0 train.lr_final_factor=0.01", then the control
+# NAME=table1_paper_tf32 EXTRA=inr.dtype=float32 (~5.5 min)
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
