@@ -18,7 +18,9 @@
 #   intensity MSE back near its start), and the label field ends speckled. On the CPU (V1 free
 #   breathing at 64 px) float32 rises as bf16 does, on slabs and with pixel batches too; lr 3e-5
 #   falls 4x lower first, then spikes at epoch 54 (with a cosine decay too), and with
-#   train.grad_clip_norm=1.0 does not spike. Next on the GPU: train.lr=3e-5 train.grad_clip_norm=1.0.
+#   train.grad_clip_norm=1.0 does not spike by epoch 61. Continued to 200 epochs (session 14) it
+#   falls to 0.0008-0.0010 but spikes every ~35 epochs, with a cosine decay too (bench/NOTES.md).
+#   Next on the GPU: train.lr=3e-5 train.grad_clip_norm=1.0 train.lr_final_factor=0.01.
 # History: lr 1e-3 (the paper's) does not train this network on our sweeps (CPU, 2026-12-14,
 #   V1 breath-hold, 128 x 128 frames, first 10 of the 1000 epochs): the label cross-entropy stays
 #   at the class prior (0.096 nats from epoch 2 on; first-layer omega0 = 1 does the same) and no
