@@ -74,10 +74,13 @@ class TrainSchema:
     checkpoint_every: int = 1
     slab_mm: float = 2.0  # the `fast` preset's (configs/train/fast.yaml); the paper's is 0
     grad_clip_norm: float = 0.0  # clip the gradient's global norm before Adam; 0: off
+    adam_eps: float = 1e-8  # Adam's epsilon (optax's default)
 
     def __post_init__(self):
         if not self.grad_clip_norm >= 0:
             raise ValueError(f"train.grad_clip_norm: must be >= 0 (0: off), got {self.grad_clip_norm!r}")
+        if not self.adam_eps > 0:
+            raise ValueError(f"train.adam_eps: must be > 0, got {self.adam_eps!r}")
 
 
 @dataclass

@@ -13,3 +13,4 @@ semantic_lambda: 1.0
 slab_mm: 2.0
 checkpoint_every: 2
 grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)
+adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (bench/NOTES.md session 14)

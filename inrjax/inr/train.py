@@ -57,6 +57,8 @@ class TrainConfig:
       grad_clip_norm: clip the gradient's global norm to this before Adam (0: off, the default).
         The paper network's loss spikes and then rises on long constant-lr schedules
         (bench/NOTES.md, session 13); clipping bounds how far one large gradient moves Adam.
+      adam_eps: Adam's epsilon, added to ``sqrt(v)`` (1e-8, optax's default). A larger one caps
+        the step of coordinates whose gradients have been near zero (bench/NOTES.md, session 14).
     """
 
     batch: Literal["slice", "pixels"] = "pixels"
@@ -70,6 +72,7 @@ class TrainConfig:
     checkpoint_every: int = 1
     slab_mm: float = 0.0
     grad_clip_norm: float = 0.0
+    adam_eps: float = 1e-8
 
 
 @flax.struct.dataclass
@@ -142,7 +145,7 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
         frac = jnp.minimum(count / max(decay_steps, 1), 1.0)
         return -hyper.lr * (alpha + (1 - alpha) * 0.5 * (1 + jnp.cos(jnp.pi * frac)))
 
-    adam = [optax.scale_by_adam(), optax.scale_by_schedule(scale)]
+    adam = [optax.scale_by_adam(eps=cfg.adam_eps), optax.scale_by_schedule(scale)]
     if cfg.grad_clip_norm > 0:
         adam.insert(0, optax.clip_by_global_norm(cfg.grad_clip_norm))
     return optax.chain(*adam)

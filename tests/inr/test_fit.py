@@ -111,6 +111,24 @@ def test_bad_schedule_is_refused():
         make_fit(TINY, TrainConfig(batch="rays"), 5, (8, 8))
 
 
+def test_adam_eps_reaches_adam():
+    """Adam's first step is ``-lr g / (|g| + eps)`` per coordinate (bias-corrected moments are g and
+    g^2): for |g| = eps it is half the step of a large gradient, with the default 1e-8 nearly
+    the whole step."""
+    params = {"w": jnp.zeros(2)}
+    g = {"w": jnp.array([1e-6, -3.0])}
+    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
+
+    def first_update(cfg):
+        opt = train_lib.make_optimizer(hyper, cfg, decay_steps=10)
+        return np.asarray(opt.update(g, opt.init(params), params)[0]["w"])
+
+    for eps in (1e-6, 1e-8):
+        want = -1e-2 * np.asarray(g["w"]) / (np.abs(np.asarray(g["w"])) + eps)
+        np.testing.assert_allclose(first_update(TrainConfig(adam_eps=eps)), want, rtol=1e-5)
+    np.testing.assert_allclose(first_update(TrainConfig(adam_eps=1e-6))[0], -0.5e-2, rtol=1e-5)
+
+
 def test_grad_clip_norm_clips_before_adam():
     """With ``grad_clip_norm = c`` Adam sees every gradient rescaled to global norm <= c: two steps,
     a unit gradient then a ~1000x one, give the updates of the unclipped optimiser fed the
