@@ -58,7 +58,8 @@ class TrainConfig:
         The paper network's loss spikes and then rises on long constant-lr schedules
         (bench/NOTES.md, session 13); clipping bounds how far one large gradient moves Adam.
       adam_eps: Adam's epsilon, added to ``sqrt(v)`` (1e-8, optax's default). A larger one caps
-        the step of coordinates whose gradients have been near zero (bench/NOTES.md, session 14).
+        the step of coordinates whose gradients have been near zero; at 1e-6 the paper network's
+        loss spikes come sooner, not later (bench/NOTES.md, session 14).
     """
 
     batch: Literal["slice", "pixels"] = "pixels"
