@@ -77,6 +77,16 @@ def time_chunks(run: Callable, state, args: tuple, repeats: int):
     return state, m, first, times
 
 
+def random_training_batch(batch: int, num_classes: int, seed: int = 1):
+    """A synthetic step's data: ``(points [B, 3] in [-1, 1]^3, intensity [B] in [0, 1],
+    label [B] int32 in [0, num_classes), ones [B] float32)`` (the ones serve as both loss weights)."""
+    k = jax.random.split(jax.random.PRNGKey(seed), 3)
+    return (jax.random.uniform(k[0], (batch, 3), jnp.float32, -1.0, 1.0),
+            jax.random.uniform(k[1], (batch,), jnp.float32),
+            jax.random.randint(k[2], (batch,), 0, num_classes),
+            jnp.ones(batch, jnp.float32))
+
+
 def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> tuple[float, list[float]]:
     """Median wall seconds of ``fn()`` (blocked) over ``repeats`` runs after ``warmup``."""
     for _ in range(warmup):

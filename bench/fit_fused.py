@@ -95,11 +95,8 @@ def main() -> None:
     result = {**common.device_info(), "args": vars(args), "rows": []}
     cols = ["dtype", "path", "block_rows", "num_warps", "block_k", "ms", "tflops_dense", "max_abs_diff_fwd",
             "first_s", "spread", "error"]
-    k = jax.random.split(jax.random.PRNGKey(1), 3)
-    pts = jax.random.uniform(k[0], (args.batch, 3), jnp.float32, -1.0, 1.0)
-    batch_data = (pts, jax.random.uniform(k[1], (args.batch,), jnp.float32),
-                  jax.random.randint(k[2], (args.batch,), 0, ModelConfig().num_classes),
-                  jnp.ones(args.batch, jnp.float32))
+    batch_data = common.random_training_batch(args.batch, ModelConfig().num_classes)
+    pts = batch_data[0]
     for dtype in args.dtypes.split(","):
         cfg = ModelConfig(dtype=dtype)
         jax.config.update("jax_default_matmul_precision", "tensorfloat32" if dtype == "float32" else None)

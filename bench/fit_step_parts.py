@@ -79,11 +79,7 @@ def build_parts(cfg: ModelConfig, batch: int, iters: int):
     bodies in one compiled loop."""
     init, apply = make_field(cfg)
     params = init(jax.random.PRNGKey(0))
-    k = jax.random.split(jax.random.PRNGKey(1), 3)
-    points = jax.random.uniform(k[0], (batch, 3), jnp.float32, -1.0, 1.0)
-    it = jax.random.uniform(k[1], (batch,), jnp.float32)
-    lt = jax.random.randint(k[2], (batch,), 0, cfg.num_classes)
-    ones = jnp.ones(batch, jnp.float32)
+    points, it, lt, ones = common.random_training_batch(batch, cfg.num_classes)
 
     def loss_of(apply_fn):
         def loss(params, pts):

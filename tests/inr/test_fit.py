@@ -111,17 +111,26 @@ def test_bad_schedule_is_refused():
         make_fit(TINY, TrainConfig(batch="rays"), 5, (8, 8))
 
 
+def _optimizer_updates(cfg: TrainConfig, params, grads) -> list:
+    """The updates of ``make_optimizer`` (lr 1e-2, decay over 10 steps) fed ``grads`` in turn."""
+    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
+    opt = train_lib.make_optimizer(hyper, cfg, decay_steps=10)
+    state, out = opt.init(params), []
+    for g in grads:
+        u, state = opt.update(g, state, params)
+        out.append(u)
+    return out
+
+
 def test_adam_eps_reaches_adam():
     """Adam's first step is ``-lr g / (|g| + eps)`` per coordinate (bias-corrected moments are g and
     g^2): for |g| = eps it is half the step of a large gradient, with the default 1e-8 nearly
     the whole step."""
     params = {"w": jnp.zeros(2)}
     g = {"w": jnp.array([1e-6, -3.0])}
-    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
 
     def first_update(cfg):
-        opt = train_lib.make_optimizer(hyper, cfg, decay_steps=10)
-        return np.asarray(opt.update(g, opt.init(params), params)[0]["w"])
+        return np.asarray(_optimizer_updates(cfg, params, [g])[0]["w"])
 
     for eps in (1e-6, 1e-8):
         want = -1e-2 * np.asarray(g["w"]) / (np.abs(np.asarray(g["w"])) + eps)
@@ -136,23 +145,15 @@ def test_grad_clip_norm_clips_before_adam():
     params = {"w": jnp.zeros(3), "b": jnp.zeros(2)}
     g1 = {"w": jnp.array([0.6, 0.0, 0.0]), "b": jnp.array([0.0, 0.8])}  # norm 1
     g2 = {"w": jnp.array([-800.0, 0.0, 600.0]), "b": jnp.array([600.0, 0.0])}  # norm 1166, shares w[0] with g1
-    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
-
-    def updates(cfg, grads):
-        opt = train_lib.make_optimizer(hyper, cfg, decay_steps=10)
-        state, out = opt.init(params), []
-        for g in grads:
-            u, state = opt.update(g, state, params)
-            out.append(u)
-        return out
-
-    clipped = updates(TrainConfig(grad_clip_norm=2.0), [g1, g2])
-    by_hand = updates(TrainConfig(), [g1, jax.tree.map(lambda x: x * 2.0 / optax.global_norm(g2), g2)])
-    plain = updates(TrainConfig(), [g1, g2])
+    clipped = _optimizer_updates(TrainConfig(grad_clip_norm=2.0), params, [g1, g2])
+    by_hand = _optimizer_updates(TrainConfig(), params,
+                                 [g1, jax.tree.map(lambda x: x * 2.0 / optax.global_norm(g2), g2)])
+    plain = _optimizer_updates(TrainConfig(), params, [g1, g2])
     for a, b in zip(clipped, by_hand):
         jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=1e-6, atol=1e-9), a, b)
     assert not np.allclose(clipped[1]["w"], plain[1]["w"])  # the clip changed the second step
     # off: the chain of every run before the option, so old checkpoints still load
+    hyper = Hyper(lr=jnp.asarray(1e-2), semantic_lambda=jnp.asarray(1.0))
     off = train_lib.make_optimizer(hyper, TrainConfig(grad_clip_norm=0.0), 10)
     before = optax.chain(optax.scale_by_adam(), optax.scale_by_schedule(lambda count: -1e-2))
     assert jax.tree.structure(off.init(params)) == jax.tree.structure(before.init(params))
