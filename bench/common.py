@@ -160,7 +160,7 @@ def _foreground(fit_apply, state, grid: Grid, chunk: int) -> np.ndarray:
     if key not in _EVALUATORS:
         _EVALUATORS[key] = (fit_apply, make_evaluator(fit_apply, chunk))  # keep apply alive: id stays unique
     evaluate = _EVALUATORS[key][1]
-    args = (state.params, jnp.asarray(state.center_mm, jnp.float32), jnp.asarray(state.half_extent_mm, jnp.float32),
+    args = (state.kept_params, jnp.asarray(state.center_mm, jnp.float32), jnp.asarray(state.half_extent_mm, jnp.float32),
             jnp.asarray(grid.origin_mm, jnp.float32), jnp.asarray(grid.spacing_mm, jnp.float32),
             jnp.asarray(grid.shape, jnp.int32))
     n = grid.num_voxels

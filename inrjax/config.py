@@ -75,8 +75,14 @@ class TrainSchema:
     slab_mm: float = 2.0  # the `fast` preset's (configs/train/fast.yaml); the paper's is 0
     grad_clip_norm: float = 0.0  # clip the gradient's global norm before Adam; 0: off
     adam_eps: float = 1e-8  # Adam's epsilon (optax's default)
+    keep: str = "last"  # the parameters the fit returns: last | best (lowest-loss epoch) | ema
+    ema_decay: float = 0.999  # keep=ema: the average's decay per step
 
     def __post_init__(self):
+        if self.keep not in ("last", "best", "ema"):
+            raise ValueError(f"train.keep: must be 'last', 'best' or 'ema', got {self.keep!r}")
+        if not 0.0 < self.ema_decay < 1.0:
+            raise ValueError(f"train.ema_decay: must be in (0, 1), got {self.ema_decay!r}")
         if not self.grad_clip_norm >= 0:
             raise ValueError(f"train.grad_clip_norm: must be >= 0 (0: off), got {self.grad_clip_norm!r}")
         if not self.adam_eps > 0:

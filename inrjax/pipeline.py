@@ -263,10 +263,10 @@ def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray,
     if not mask.any():
         return {}
     fan = calibration.fan_mask(sweep.geometry)
-    W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.params)
+    W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.kept_params)
     pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
     p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)
-    ip, logits = evaluate_points(fit_apply, state.params, p)
+    ip, logits = evaluate_points(fit_apply, state.kept_params, p)
     target = sweep.frames[mask][:, fan].reshape(-1)
     mse = float(np.mean((ip - target) ** 2))
     lab = sweep.labels[mask][:, fan].reshape(-1) > 0
@@ -487,7 +487,7 @@ def motion_metrics(states: list[FitState], breath_mm: np.ndarray, train_mask: np
                    truth: Truth) -> dict[str, Any]:
     """``motion_w`` (seed mean) and residual stats of the learned correction, the breathing state's
     range, and the truth's ``motion_w_true`` / ``motion_w_error`` where known."""
-    per_seed = [motion_lib.summary(jax.device_get(st.params["motion"]), np.flatnonzero(train_mask)) for st in states]
+    per_seed = [motion_lib.summary(jax.device_get(st.kept_params["motion"]), np.flatnonzero(train_mask)) for st in states]
     out: dict[str, Any] = {"motion_w": np.mean([m["motion_w"] for m in per_seed], 0).tolist()}
     if len(per_seed) > 1:
         out["motion_w_seeds"] = [m["motion_w"] for m in per_seed]
@@ -581,6 +581,11 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
+    if tcfg.keep != "last":  # which epoch's (or step's) parameters the field is, seed 0's
+        kept_step = int(states[0].kept_step)
+        metrics.update(kept_loss=float(states[0].kept_loss),
+                       **({"kept_epoch": kept_step // sweep.num_frames} if tcfg.batch == "slice"
+                          else {"kept_step": kept_step}))
     fan = calibration.fan_mask(sweep.geometry)
     metrics.update(label_head_check(history, labels, train_mask, semantic_weight, fan))
     metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
@@ -594,13 +599,13 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
 
     # The canonical (exhale) field is supported where the corrected frames lie (seed 0's correction);
     # compounding of the same frames uses the same corrected poses.
-    ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].params)
+    ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].kept_params)
     lo, hi = bounding_box_mm(ref_W_T_I[train_mask], fan)
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
     covered = coverage_mask(ref_W_T_I[train_mask], fan, grid)
     fgs = []
     for i, st in enumerate(states):
-        intensity, probs = sample_field(fit.apply, st.params, st.center_mm, st.half_extent_mm, grid,
+        intensity, probs = sample_field(fit.apply, st.kept_params, st.center_mm, st.half_extent_mm, grid,
                                         cfg.sampling.chunk)
         fgs.append(np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32))
         if i == 0:

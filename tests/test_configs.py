@@ -47,7 +47,7 @@ def test_default_config_is_typed():
 
 @pytest.mark.parametrize("override", ["mesh.fps_spacing_mm=0", "mesh.fps_spacing_mm=-1.0", "mesh.fps_k=0",
                                       "inr.dtype=float16", "train.grad_clip_norm=-1",
-                                      "train.adam_eps=0"])
+                                      "train.adam_eps=0", "train.keep=final", "train.ema_decay=1.0"])
 def test_bad_mesh_density_is_refused_before_the_run(override):
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[override])

@@ -14,3 +14,5 @@ slab_mm: 2.0
 checkpoint_every: 2
 grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)
 adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (bench/NOTES.md session 14)
+keep: last  # the parameters the fit returns: last (the paper) | best (the lowest-loss epoch's) | ema (bench/NOTES.md session 15)
+ema_decay: 0.999  # keep=ema: the moving average's decay per step

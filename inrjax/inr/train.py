@@ -60,6 +60,13 @@ class TrainConfig:
       adam_eps: Adam's epsilon, added to ``sqrt(v)`` (1e-8, optax's default). A larger one caps
         the step of coordinates whose gradients have been near zero; at 1e-6 the paper network's
         loss spikes come sooner, not later (bench/NOTES.md, session 14).
+      keep: which parameters the fit returns in ``FitState.kept_params``: ``"last"`` (the final
+        step's, the paper), ``"best"`` (those at the end of the epoch with the lowest mean training
+        loss; with ``batch="pixels"`` the chunk's), or ``"ema"`` (an exponential moving average of
+        the parameters over the active steps, decay ``ema_decay``). The paper network's loss
+        spikes every few tens of epochs on long schedules, and a fit can end inside one
+        (bench/NOTES.md, session 14); ``"best"`` returns the parameters from before it.
+      ema_decay: ``keep="ema"``'s decay per step (0.999: a time constant of 1000 steps).
     """
 
     batch: Literal["slice", "pixels"] = "pixels"
@@ -74,6 +81,8 @@ class TrainConfig:
     slab_mm: float = 0.0
     grad_clip_norm: float = 0.0
     adam_eps: float = 1e-8
+    keep: Literal["last", "best", "ema"] = "last"
+    ema_decay: float = 0.999
 
 
 @flax.struct.dataclass
@@ -109,6 +118,12 @@ class FitState:
       step: ``[]`` int32, optimiser steps scheduled so far (padding steps included).
       key: the fit's root PRNG key (raw uint32 ``[2]``).
       center_mm, half_extent_mm: ``[3]`` normalisation, world mm <-> [-1, 1]^3.
+      kept_params: the parameters the fit returns (:attr:`TrainConfig.keep`), same tree as
+        ``params``; read these, not ``params``, for the trained field.
+      kept_loss: ``[]`` float32, ``keep="best"``: the mean training loss of the kept epoch (inf
+        before the first); otherwise the mean loss of the last chunk.
+      kept_step: ``[]`` int32, the step count at which ``kept_params`` were taken (``keep="ema"``:
+        the last step the average moved).
     """
 
     params: dict
@@ -117,6 +132,9 @@ class FitState:
     key: jnp.ndarray
     center_mm: jnp.ndarray
     half_extent_mm: jnp.ndarray
+    kept_params: dict
+    kept_loss: jnp.ndarray
+    kept_step: jnp.ndarray
 
 
 class Fit(NamedTuple):
@@ -213,6 +231,13 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
 
     warmup_steps = int(round(motion.warmup * total_steps)) if motion is not None else 0
     register_steps = int(round(motion.register * total_steps)) if motion is not None else 0
+    if train_cfg.keep not in ("last", "best", "ema"):
+        raise ValueError(f"train.keep must be 'last', 'best' or 'ema', got {train_cfg.keep!r}")
+    if train_cfg.keep == "ema" and not 0.0 < train_cfg.ema_decay < 1.0:
+        raise ValueError(f"train.ema_decay: must be in (0, 1) for keep='ema', got {train_cfg.ema_decay!r}")
+    # keep="best" compares epochs only once the motion schedule's warm-up and registration
+    # phases are over: their losses weigh different pixels or hold the field still.
+    first_comparable_step = warmup_steps + register_steps
 
     def init(key: jax.Array, data: FitData, hyper: Hyper) -> FitState:
         k_params, k_train = jax.random.split(key)
@@ -223,7 +248,22 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         return FitState(
             params=params, opt_state=opt.init(params), step=jnp.asarray(0, jnp.int32),
             key=k_train, center_mm=data.center_mm, half_extent_mm=data.half_extent_mm,
+            kept_params=jax.tree.map(jnp.copy, params), kept_loss=jnp.asarray(jnp.inf, jnp.float32),
+            kept_step=jnp.asarray(0, jnp.int32),
         )
+
+    def keep_if_best(state: FitState, loss: jnp.ndarray, active_steps: jnp.ndarray) -> FitState:
+        """``keep="best"``: take ``state.params`` if ``loss`` (the mean over the epoch or chunk just
+        ended, ``active_steps`` of them) beats the kept one."""
+        better = (active_steps > 0) & (state.step > first_comparable_step) & (loss < state.kept_loss)
+        kept = jax.tree.map(lambda k, p: jnp.where(better, p, k), state.kept_params, state.params)
+        return state.replace(kept_params=kept, kept_loss=jnp.where(better, loss, state.kept_loss),
+                             kept_step=jnp.where(better, state.step, state.kept_step))
+
+    def mean_active(m: dict) -> tuple[jnp.ndarray, jnp.ndarray]:
+        """``(mean loss over the active steps, number of active steps)`` of stacked step metrics."""
+        n = m["active"].sum()
+        return (m["loss"] * m["active"]).sum() / jnp.maximum(n, 1.0), n
 
     def epoch_order(data: FitData, key: jax.Array, epoch: jnp.ndarray) -> jnp.ndarray:
         """``[N]`` slot order of ``epoch``: a random permutation of the training slots, padding last.
@@ -313,7 +353,12 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
                 mot = {**mot, "w": mot["w"] - jnp.dot(mot["w"], a) * a}
             updates = {"field": jax.tree.map(lambda u: u * on, updates["field"]), "motion": mot}
         params = optax.apply_updates(state.params, updates)
-        return state.replace(params=params, opt_state=opt_state), {"loss": loss, **parts}
+        state = state.replace(params=params, opt_state=opt_state)
+        if train_cfg.keep == "ema":
+            state = state.replace(kept_params=optax.incremental_update(params, state.kept_params,
+                                                                       1.0 - train_cfg.ema_decay),
+                                  kept_step=state.step + 1)
+        return state, {"loss": loss, **parts}
 
     def slice_step(state: FitState, data: FitData, hyper: Hyper, sid: jnp.ndarray, active: jnp.ndarray):
         """One slot of an epoch; a padding slot (``active`` False) leaves params and Adam untouched.
@@ -348,14 +393,24 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
                 def slot(s, k):
                     return slice_step(s, data, hyper, data.slice_table[order[k]], k < data.num_slices)
 
-                return jax.lax.scan(slot, s, jnp.arange(num_slots))
+                s, m = jax.lax.scan(slot, s, jnp.arange(num_slots))
+                if train_cfg.keep == "best":
+                    s = keep_if_best(s, *mean_active(m))
+                return s, m
 
             state, m = jax.lax.scan(epoch, state, None, length=steps_per_chunk // num_slots)
             m = jax.tree.map(lambda x: x.reshape(-1), m)
         else:
             state, m = jax.lax.scan(lambda s, _: pixel_step(s, data, hyper), state, None, length=steps_per_chunk)
+            if train_cfg.keep == "best":
+                state = keep_if_best(state, *mean_active(m))
         n = jnp.maximum(m["active"].sum(), 1.0)
         out = {k: (v * m["active"]).sum() / n for k, v in m.items() if k != "active"}
-        return state, {**out, "active_steps": m["active"].sum()}
+        if train_cfg.keep == "last":
+            state = state.replace(kept_params=state.params, kept_loss=out["loss"], kept_step=state.step)
+        elif train_cfg.keep == "ema":
+            state = state.replace(kept_loss=out["loss"])
+        return state, {**out, "active_steps": m["active"].sum(), "kept_loss": state.kept_loss,
+                       "kept_step": state.kept_step}
 
     return Fit(init, run_chunk, apply, total_steps, steps_per_chunk, samples_per_step, train_cfg.batch)

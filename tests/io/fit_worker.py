@@ -1,7 +1,8 @@
 """A tiny checkpointed fit run as a subprocess by test_checkpoints.py.
 
 usage: fit_worker.py CKPT_DIR OUT_NPZ [--slow]
-Prints "SAVED <chunk>" after each checkpoint; writes the final params to OUT_NPZ.
+Prints "SAVED <chunk>" after each checkpoint; writes the final params and the kept ones (an EMA of
+the parameters, so they depend on the whole history) to OUT_NPZ.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from inrjax.inr.train import Hyper, TrainConfig, make_fit  # noqa: E402
 from inrjax.io.checkpoints import CheckpointStore  # noqa: E402
 
 MODEL = ModelConfig(num_freqs=3, depth=2, width=32)
-TRAIN = TrainConfig(batch="pixels", batch_size=256, steps=80, steps_per_chunk=10, lr_final_factor=0.1)
+TRAIN = TrainConfig(batch="pixels", batch_size=256, steps=80, steps_per_chunk=10, lr_final_factor=0.1,
+                    keep="ema", ema_decay=0.9)
 
 
 def main(ckpt_dir: str, out: str, slow: bool) -> None:
@@ -39,7 +41,7 @@ def main(ckpt_dir: str, out: str, slow: bool) -> None:
 
     state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(TRAIN), checkpoints=store,
                           progress=False, on_checkpoint=saved)
-    leaves = jax.tree_util.tree_leaves_with_path(jax.device_get(state.params))
+    leaves = jax.tree_util.tree_leaves_with_path(jax.device_get({"params": state.params, "kept": state.kept_params}))
     np.savez(out, **{jax.tree_util.keystr(k): v for k, v in leaves}, loss=hist[-1]["loss"],
              chunks=len(hist))
 
