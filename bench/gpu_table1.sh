@@ -27,7 +27,7 @@ timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer
   baseline.mesh_method=cubes progress=false checkpoint=false sampling.write_nifti=false sampling.write_mha=false \
   data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
 echo "$NAME rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
-grep -v warp "$OUT/$NAME.log" | grep -E "^\s+(fit_seconds|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
+grep -v warp "$OUT/$NAME.log" | grep -E "^\s+(fit_seconds|final_loss|kept_|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
 # one tarball per cell (the device tool returns files of at most 16 MB); meshes are redone by rescore
 for cell in "$OUT/$NAME"/*/; do
   c=$(basename "$cell")
