@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import subprocess
 import time
 from typing import Any, Callable
 
@@ -46,11 +45,9 @@ def device_info() -> dict[str, Any]:
     d = jax.devices()[0]
     info = {"device": str(d), "device_kind": getattr(d, "device_kind", ""), "backend": jax.default_backend(),
             "jax": jax.__version__, "host": platform.node()}
-    try:
-        info["git_sha"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                         text=True, check=False).stdout.strip()
-    except OSError:
-        pass
+    from inrjax.io.results import git_sha  # $INRJAX_GIT_SHA first: the device's .git is stale
+
+    info["git_sha"] = git_sha()
     return info
 
 

@@ -47,6 +47,9 @@ TABLE1_EXTRA = {
                      "hydra.sweep.dir=multirun/table1_seeds8/V   # V = v1, v2",
     "table1_learned_seeds8": "python -m inrjax -m experiment=table1_learned seeds=8 volunteer=V "
                              "hydra.sweep.dir=multirun/table1_learned_seeds8/V   # V = v1, v2",
+    # the paper preset at session 13's settings (the experiment's defaults before session 15)
+    "table1_paper_lr1e-4": "python -m inrjax -m experiment=table1_paper train.lr=1e-4 train.grad_clip_norm=0 "
+                           "train.lr_final_factor=1 train.keep=last",
     # the robot loop at a 4 ms physics step (configs/sim/fast_physics.yaml): other sweeps
     "table1_fast_physics": "python -m inrjax -m experiment=table1 sim=fast_physics "
                            "hydra.sweep.dir=multirun/table1_fast_physics/s11",

@@ -38,6 +38,13 @@ def write_json(path: str | os.PathLike, obj: Any) -> Path:
 
 
 def git_sha() -> str | None:
+    """The code's commit: ``$INRJAX_GIT_SHA`` if set, else the checkout's ``HEAD``.
+
+    The variable is for copies whose ``.git`` is not the code's own (the device tool's checkout
+    keeps the session's first commit while the working tree is today's: pass the local
+    ``git rev-parse HEAD`` to a run there)."""
+    if os.environ.get("INRJAX_GIT_SHA"):
+        return os.environ["INRJAX_GIT_SHA"]
     try:
         root = Path(__file__).resolve().parents[2]
         return subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,

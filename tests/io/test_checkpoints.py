@@ -1,4 +1,5 @@
-"""Checkpoints: a killed fit resumes to the same result; corrupt latest falls back; config changes refused."""
+"""Checkpoints: a killed fit resumes to the same result; corrupt latest falls back; config changes
+refused; the provenance a run records."""
 
 from __future__ import annotations
 
@@ -74,3 +75,13 @@ def test_different_config_refused(tmp_path):
 
 def test_no_checkpoint_returns_none(tmp_path):
     assert CheckpointStore(tmp_path, {}).restore_latest(jax.tree.map(np.asarray, _state())) is None
+
+
+def test_git_sha_prefers_the_variable(monkeypatch):
+    """Runs on a copy whose ``.git`` is stale (the device tool's) record the sha they are given."""
+    from inrjax.io import results
+
+    monkeypatch.setenv("INRJAX_GIT_SHA", "c09e168")
+    assert results.environment()["git_sha"] == "c09e168"
+    monkeypatch.delenv("INRJAX_GIT_SHA")
+    assert results.git_sha() != "c09e168"
