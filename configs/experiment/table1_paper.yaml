@@ -20,7 +20,8 @@
 #   against compounding 0.313 / 0.314, ASSD 0.52 / 1.48 against 0.38 / 4.20 (V2's compounding
 #   is split by an empty voxel plane between two kept frames), INR diameter error +0.49 / +0.38
 #   mm (compounding +0.80 / +1.20): the diameter holds, the roughness does not. The INR's label
-#   field is striped across the sweep: planes 4-5 mm apart constrain it only on the planes.
+#   field is striped across the sweep: the exhale frames come in one bundle per breath, 3-6 mm
+#   apart, and the planes constrain it only where they lie.
 #   Breath-hold cells not yet run at these settings. Session 13 (lr 1e-4, all four cells):
 #   roughness 0.59 / 0.54 / 0.35 / 0.55 against 0.34 / 0.31 / 0.34 / 0.32 (V1 BH, V1 free, V2
 #   BH, V2 free), ASSD 2.43 / 0.89 / 2.78 / 2.26 against 0.21 / 0.38 / 0.19 / 0.36 mm.
