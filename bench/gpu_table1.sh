@@ -11,13 +11,13 @@
 set -u
 OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
 # NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
-# The experiment sets lr 1e-4 and bf16 since session 13 (run then as NAME=table1_paper_lr1e-4_bf16
-# EXTRA="train.lr=1e-4 inr.dtype=bfloat16"). Its training loss rises after epoch 50-100, in float32
-# as in bf16 and with any batching (CPU, 64 px: bench/NOTES.md session 13). With lr 3e-5 and a clip of 1.0
-# it falls 15x lower but still spikes every ~35 epochs, also under a cosine decay (session 14). Next,
-# one cell each (VOLS=v1 SCANS=free, ~4 min): NAME=table1_paper_lr3e-5_clip1_cos
-# EXTRA="train.lr=3e-5 train.grad_clip_norm=1.0 train.lr_final_factor=0.01", then the control
-# NAME=table1_paper_tf32 EXTRA=inr.dtype=float32 (~5.5 min)
+# The experiment sets lr 3e-5, a gradient-norm clip of 1.0, a cosine decay to 3e-7 and keeps the
+# lowest-loss epoch (session 15: the loss falls to epoch 1000, no rise or spike at 256 px; run
+# then as NAME=table1_paper_lr3e-5_clip1_cos_best EXTRA="... train.keep=best"). Session 13 ran
+# lr 1e-4 (EXTRA="train.lr=1e-4 train.grad_clip_norm=0 train.lr_final_factor=1 train.keep=last").
+# Next: the breath-hold cells (VOLS=v1,v2 SCANS=breath_hold T1_LIMIT=570, ~8 min), and 2 mm slabs
+# (EXTRA=train.slab_mm=2.0) against the stripes between exhale bundles (bench/NOTES.md session 15).
+# Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
