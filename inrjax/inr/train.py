@@ -63,7 +63,8 @@ class TrainConfig:
       keep: which parameters the fit returns in ``FitState.kept_params``: ``"last"`` (the final
         step's, the paper), ``"best"`` (those at the end of the epoch with the lowest mean training
         loss; with ``batch="pixels"`` the chunk's), or ``"ema"`` (an exponential moving average of
-        the parameters over the active steps, decay ``ema_decay``). The paper network's loss
+        the parameters over the active steps, decay ``ema_decay``, started as a running mean so
+        the initial parameters carry no weight). The paper network's loss
         spikes every few tens of epochs on long schedules, and a fit can end inside one
         (bench/NOTES.md, session 14); ``"best"`` returns the parameters from before it.
       ema_decay: ``keep="ema"``'s decay per step (0.999: a time constant of 1000 steps).
@@ -123,7 +124,7 @@ class FitState:
       kept_loss: ``[]`` float32, ``keep="best"``: the mean training loss of the kept epoch (inf
         before the first); otherwise the mean loss of the last chunk.
       kept_step: ``[]`` int32, the step count at which ``kept_params`` were taken (``keep="ema"``:
-        the last step the average moved).
+        the number of (active) steps averaged).
     """
 
     params: dict
@@ -355,9 +356,12 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         params = optax.apply_updates(state.params, updates)
         state = state.replace(params=params, opt_state=opt_state)
         if train_cfg.keep == "ema":
-            state = state.replace(kept_params=optax.incremental_update(params, state.kept_params,
-                                                                       1.0 - train_cfg.ema_decay),
-                                  kept_step=state.step + 1)
+            # the running mean until it weighs a step less than the EMA would (n < 1 / (1 - decay)),
+            # so the initial parameters never linger in the average, then the EMA itself
+            n = state.kept_step.astype(jnp.float32)
+            rate = jnp.maximum(1.0 - train_cfg.ema_decay, 1.0 / (n + 1.0))
+            state = state.replace(kept_params=optax.incremental_update(params, state.kept_params, rate),
+                                  kept_step=state.kept_step + 1)
         return state, {"loss": loss, **parts}
 
     def slice_step(state: FitState, data: FitData, hyper: Hyper, sid: jnp.ndarray, active: jnp.ndarray):

@@ -83,22 +83,25 @@ def test_ema_is_the_moving_average_of_the_step_parameters():
     tc = TrainConfig(batch="pixels", batch_size=64, steps=30, lr=1e-2)
     per_step, _, _ = _trajectory(tc, sweep, data, per_chunk=1)
     fit = make_fit(TINY, tc, sweep.num_frames, sweep.image_shape)
-    d = 0.8
+    d = 0.8  # a running mean over the first 5 steps (1 / (n + 1) >= 0.2), then the EMA
     want = jax.device_get(fit.init(jax.random.PRNGKey(0), data, Hyper.from_config(tc)).params)
-    for p in per_step:
-        want = jax.tree.map(lambda e, x: d * e + (1 - d) * x, want, p)
+    for n, p in enumerate(per_step):
+        r = max(1 - d, 1 / (n + 1))
+        want = jax.tree.map(lambda e, x, r=r: (1 - r) * e + r * x, want, p)
+    mean5 = jax.tree.map(lambda *xs: sum(xs) / 5, *per_step[:5])
     _, _, got = _trajectory(dataclasses.replace(tc, keep="ema", ema_decay=d), sweep, data, per_chunk=10)
     _assert_trees_equal(got.kept_params, want, rtol=1e-4, atol=1e-6)
     assert int(got.kept_step) == tc.steps
+    _, _, five = _trajectory(dataclasses.replace(tc, steps=5, keep="ema", ema_decay=d), sweep, data, per_chunk=5)
+    _assert_trees_equal(five.kept_params, mean5, rtol=1e-4, atol=1e-6)  # the init weighs nothing
 
 
 def test_ema_skips_padding_slots():
-    """Padding slots are no-ops: the average moves once per training slice, and stops at the last
-    training slot of the last epoch (padding is ordered last)."""
+    """Padding slots are no-ops: the average moves once per training slice (6 of the 8 slots)."""
     sweep, data = _sweep_data(skip=(1, 6))
     tc = dataclasses.replace(SLICES, epochs=3, lr=1e-2, keep="ema", ema_decay=0.5)
     _, _, got = _trajectory(tc, sweep, data, per_chunk=sweep.num_frames)
-    assert int(got.kept_step) == 3 * sweep.num_frames - 2
+    assert int(got.kept_step) == 3 * (sweep.num_frames - 2)
     # decay 0.5 over 18 updates: the average is nearly the last parameters, but not exactly
     diff = max(float(np.abs(np.asarray(a) - np.asarray(b)).max())
                for a, b in zip(jax.tree.leaves(got.kept_params), jax.tree.leaves(got.params)))
