@@ -708,8 +708,19 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
         return {"mesh_error": str(e)}
     if stem:
         write_mesh(out / stem, mesh)
+    kept = info.get("kept_face_fraction")
+    if kept is not None and kept < SPLIT_WARN_FRACTION:
+        log.warning("%s: the surface is split into %d pieces and the mesh keeps the largest, %.0f %% of it "
+                    "(a gap between frames the volume did not bridge, or a lost vessel)",
+                    stem or method, info["n_components"], 100 * kept)
     return {"mesh_method": method, "watertight": bool(info.get("watertight", False)),
-            "mesh_vertices": len(mesh.vertices), **score(cfg, mesh, truth_mesh, truth_diameter)}
+            "mesh_vertices": len(mesh.vertices), "mesh_kept_fraction": kept,
+            **score(cfg, mesh, truth_mesh, truth_diameter)}
+
+
+# Under this share of the surface in the kept component a mesh is reported split: specks of a
+# trained field cost a few per cent; session 15's V2 compounding, cut by an empty voxel plane, kept 56 %.
+SPLIT_WARN_FRACTION = 0.8
 
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",

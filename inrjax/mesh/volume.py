@@ -60,12 +60,14 @@ def finish_mesh(tm: trimesh.Trimesh) -> tuple[Mesh, dict]:
 
     Returns:
       ``(mesh, info)``; info has ``watertight``, ``n_components`` (before keeping the
-      largest), ``n_vertices``, ``n_faces``, ``volume_mm3`` (NaN if not watertight).
+      largest), ``kept_face_fraction`` (the kept component's share of all faces: well under 1
+      when the surface is split into large pieces, not just specks), ``n_vertices``,
+      ``n_faces``, ``volume_mm3`` (NaN if not watertight).
     """
     if len(tm.faces) == 0:
         raise MeshingError("reconstruction produced an empty mesh")
     parts = tm.split(only_watertight=False)
-    n_comp = len(parts)
+    n_comp, n_faces_all = len(parts), len(tm.faces)
     if n_comp > 1:
         tm = max(parts, key=lambda m: len(m.faces))
     tm.remove_unreferenced_vertices()
@@ -73,7 +75,8 @@ def finish_mesh(tm: trimesh.Trimesh) -> tuple[Mesh, dict]:
     if watertight:
         trimesh.repair.fix_normals(tm)  # consistent winding, outward (positive volume)
     info = {
-        "watertight": watertight, "n_components": int(n_comp), "n_vertices": int(len(tm.vertices)),
+        "watertight": watertight, "n_components": int(n_comp),
+        "kept_face_fraction": float(len(tm.faces) / n_faces_all), "n_vertices": int(len(tm.vertices)),
         "n_faces": int(len(tm.faces)), "volume_mm3": float(tm.volume) if watertight else float("nan"),
     }
     return Mesh.from_trimesh(tm), info

@@ -5,6 +5,7 @@ import pytest
 import trimesh
 
 from inrjax.mesh import LabelVolume, MeshingError, marching_cubes
+from tests.mesh.conftest import sphere_sdf, volume_from_sdf
 
 
 def mean_abs_distance(mesh, sdf, n=20000):
@@ -54,3 +55,17 @@ def test_bad_volume_errors():
         LabelVolume(np.zeros((4, 4, 4)), np.zeros(3), np.array([1.0, 0.0, 1.0]))
     with pytest.raises(MeshingError, match="sweep_axis"):
         LabelVolume(np.zeros((4, 4, 4)), np.zeros(3), np.ones(3), sweep_axis=3)
+
+
+def test_split_surface_reports_the_kept_share():
+    """Two separate spheres (radii 8 and 6 mm): the mesh keeps the larger, whose share of the
+    faces is its share of the area, 64 / (64 + 36)."""
+    def two(p):
+        return np.minimum(sphere_sdf(p, 8.0, (0.0, -10.0, 0.0)), sphere_sdf(p, 6.0, (0.0, 9.0, 0.0)))
+
+    mesh, info = marching_cubes(volume_from_sdf(two, [11.0, 20.0, 11.0]))
+    assert info["n_components"] == 2
+    assert info["kept_face_fraction"] == pytest.approx(0.64, abs=0.03)
+    np.testing.assert_allclose(info["volume_mm3"], 4 / 3 * np.pi * 8.0**3, rtol=0.01)
+    _, whole = marching_cubes(volume_from_sdf(lambda p: sphere_sdf(p, 8.0), [11.0] * 3))
+    assert whole["kept_face_fraction"] == 1.0
