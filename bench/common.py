@@ -19,6 +19,7 @@ import numpy as np
 from inrjax.data import calibration
 from inrjax.data.synthetic import TubePhantom, default_geometry, tube_sweep
 from inrjax.inr.data import bounding_box_mm, make_fit_data
+from inrjax.io.results import git_sha
 from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.grid import Grid, make_evaluator
 
@@ -45,9 +46,7 @@ def device_info() -> dict[str, Any]:
     d = jax.devices()[0]
     info = {"device": str(d), "device_kind": getattr(d, "device_kind", ""), "backend": jax.default_backend(),
             "jax": jax.__version__, "host": platform.node()}
-    from inrjax.io.results import git_sha  # $INRJAX_GIT_SHA first: the device's .git is stale
-
-    info["git_sha"] = git_sha()
+    info["git_sha"] = git_sha()  # $INRJAX_GIT_SHA first: the device's .git is stale
     return info
 
 

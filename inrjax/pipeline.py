@@ -696,6 +696,11 @@ def write_volumes(cfg: Config, out: Path, grid: Grid, **arrays: np.ndarray) -> N
             volumes.write_volume(out / f"{name}{ext}", arr, grid.origin_mm, grid.spacing_mm)
 
 
+# Under this share of the surface in the kept component a mesh is reported split: specks of a
+# trained field cost a few per cent; session 15's V2 compounding, cut by an empty voxel plane, kept 56 %.
+SPLIT_WARN_FRACTION = 0.8
+
+
 def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, grid: Grid,
                    truth_mesh: Mesh | None, truth_diameter: float | None,
                    method: str | None = None) -> dict[str, Any]:
@@ -708,8 +713,8 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
         return {"mesh_error": str(e)}
     if stem:
         write_mesh(out / stem, mesh)
-    kept = info.get("kept_face_fraction")
-    if kept is not None and kept < SPLIT_WARN_FRACTION:
+    kept = info["kept_face_fraction"]  # every mesher ends in finish_mesh, which reports it
+    if kept < SPLIT_WARN_FRACTION:
         log.warning("%s: the surface is split into %d pieces and the mesh keeps the largest, %.0f %% of it "
                     "(a gap between frames the volume did not bridge, or a lost vessel)",
                     stem or method, info["n_components"], 100 * kept)
@@ -717,10 +722,6 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
             "mesh_vertices": len(mesh.vertices), "mesh_kept_fraction": kept,
             **score(cfg, mesh, truth_mesh, truth_diameter)}
 
-
-# Under this share of the surface in the kept component a mesh is reported split: specks of a
-# trained field cost a few per cent; session 15's V2 compounding, cut by an empty voxel plane, kept 56 %.
-SPLIT_WARN_FRACTION = 0.8
 
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",
