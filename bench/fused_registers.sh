@@ -7,6 +7,10 @@
 #   OUT=$OUT/regs bash bench/fused_registers.sh      (after `source bench/device_env.sh .whl_gpu`)
 # Writes $OUT/fused_run.txt (the bench's own rows), $OUT/ptxas.txt (the whole report) and
 # $OUT/registers.txt (one line per entry function: registers, spill stores/loads, stack).
+# Session 16 (JAX 0.11.2, the xla_cuda13 plugin, H200): the dump held 1,026 files and no PTX (nor
+# LLVM IR with --xla_gpu_dump_llvmir), and --xla_gpu_asm_extra_flags is not a flag of that XLA.
+# So the launch attributes are read first from the profilers, where the card has them:
+# Nsight Compute's launch__registers_per_thread, or Nsight Systems' CUDA trace (Reg/Trd column).
 set -u
 OUT=${OUT:-/tmp/fused_regs}; DUMP=/tmp/xla_dump_fused
 ROWS=${ROWS:-16,64}; WARPS=${WARPS:-8}
@@ -17,6 +21,22 @@ if [ -z "$PTXAS" ]; then  # pip's nvidia-cuda-nvcc (a jax[cuda] dependency) ship
 fi
 [ -x "${PTXAS:-}" ] || PTXAS=$(find / -name ptxas -type f -perm -u+x 2>/dev/null | head -1)
 echo "ptxas: ${PTXAS:-none} $("${PTXAS:-false}" --version 2>/dev/null | tail -1)" | tee "$OUT/registers.txt"
+BENCH="bench/fit_fused.py --dtypes bfloat16 --block-rows $ROWS --num-warps $WARPS --steps 2 --repeats 1 --no-xla"
+NCU=$(command -v ncu || ls /usr/local/cuda/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+NSYS=$(command -v nsys || ls /usr/local/cuda/bin/nsys /opt/nvidia/nsight-systems/*/bin/nsys 2>/dev/null | head -1)
+echo "ncu: ${NCU:-none}  nsys: ${NSYS:-none}" | tee -a "$OUT/registers.txt"
+if [ -n "${NCU:-}" ]; then
+  timeout -k 5 "${LIM_NCU:-120}" "$NCU" --kernel-name regex:sine_dense --launch-count 8 --metrics \
+    launch__registers_per_thread,launch__block_size,launch__shared_mem_per_block_static,launch__shared_mem_per_block_dynamic,launch__occupancy_limit_registers,launch__occupancy_limit_shared_mem,launch__occupancy_per_block_size,sm__warps_active.avg.pct_of_peak_sustained_active \
+    python3 $BENCH > "$OUT/ncu.txt" 2>&1
+  echo "ncu rc=$?" | tee -a "$OUT/registers.txt"
+  grep -E "sine_dense|launch__|sm__warps|ERR|rror" "$OUT/ncu.txt" | head -60 | tee -a "$OUT/registers.txt"
+fi
+if [ -n "${NSYS:-}" ] && ! grep -q "launch__registers_per_thread" "$OUT/registers.txt"; then
+  timeout -k 5 "${LIM_NSYS:-120}" "$NSYS" profile -t cuda -o /tmp/fused_prof --force-overwrite true python3 $BENCH > "$OUT/nsys.txt" 2>&1
+  "$NSYS" stats -r cuda_gpu_trace -f csv /tmp/fused_prof.nsys-rep 2>/dev/null | grep -E "Reg/Trd|sine_dense" | head -12 | tee -a "$OUT/registers.txt"
+fi
+[ "${PTX:-1}" = 1 ] || exit 0
 XLA_FLAGS="--xla_dump_to=$DUMP" timeout -k 5 "${LIM_RUN:-150}" python3 bench/fit_fused.py --dtypes bfloat16 \
   --block-rows "$ROWS" --num-warps "$WARPS" --steps 5 --repeats 1 > "$OUT/fused_run.txt" 2>&1
 echo "fit_fused rc=$? ($(ls "$DUMP" 2>/dev/null | wc -l) dump files, $(ls "$DUMP"/*.ptx 2>/dev/null | wc -l) ptx)" | tee -a "$OUT/registers.txt"
