@@ -50,6 +50,12 @@ TABLE1_EXTRA = {
     # the paper preset at session 13's settings (the experiment's defaults before session 15)
     "table1_paper_lr1e-4": "python -m inrjax -m experiment=table1_paper train.lr=1e-4 train.grad_clip_norm=0 "
                            "train.lr_final_factor=1 train.keep=last",
+    # the paper preset on 2 mm / 4 mm slabs (session 16): every training point moved off its plane
+    # by U(-slab/2, slab/2) along the frame normal, against the stripes between exhale bundles
+    "table1_paper_slab2": "python -m inrjax -m experiment=table1_paper train.slab_mm=2.0 "
+                          "hydra.sweep.dir=multirun/table1_paper_slab2/s16",
+    "table1_paper_slab4": "python -m inrjax -m experiment=table1_paper scan=free train.slab_mm=4.0 "
+                          "hydra.sweep.dir=multirun/table1_paper_slab4/s16",
     # the robot loop at a 4 ms physics step (configs/sim/fast_physics.yaml): other sweeps
     "table1_fast_physics": "python -m inrjax -m experiment=table1 sim=fast_physics "
                            "hydra.sweep.dir=multirun/table1_fast_physics/s11",

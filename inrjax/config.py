@@ -91,13 +91,21 @@ class TrainSchema:
 
 @dataclass
 class SamplingConfig:
-    """Dense field sampling: voxel spacing (mm), chunk size (points per compiled call)."""
+    """Dense field sampling: voxel spacing (mm), chunk size (points per compiled call), and
+    ``supersample``: average the field over ``s^3`` points per voxel instead of taking it at the
+    centre (1: the centre; :func:`inrjax.sampling.grid.make_evaluator`)."""
 
     spacing_mm: float = 1.0
     chunk: int = 65536
+    supersample: int = 1
     write_nifti: bool = True
     write_mha: bool = True
     write_npz: bool = True  # fields.npz: the label volumes + grid, to re-mesh without re-fitting
+
+    def __post_init__(self):
+        # Checked here, not at sampling time: a bad value would otherwise surface only after the fit.
+        if isinstance(self.supersample, bool) or int(self.supersample) != self.supersample or self.supersample < 1:
+            raise ValueError(f"sampling.supersample: must be an integer >= 1, got {self.supersample!r}")
 
 
 @dataclass

@@ -606,7 +606,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     fgs = []
     for i, st in enumerate(states):
         intensity, probs = sample_field(fit.apply, st.kept_params, st.center_mm, st.half_extent_mm, grid,
-                                        cfg.sampling.chunk)
+                                        cfg.sampling.chunk, cfg.sampling.supersample)
         fgs.append(np.where(covered, 1.0 - probs[..., 0], 0.0).astype(np.float32))
         if i == 0:
             write_volumes(cfg, out, grid, intensity=np.where(covered, intensity, 0.0).astype(np.float32),
@@ -718,8 +718,9 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
         log.warning("%s: the surface is split into %d pieces and the mesh keeps the largest, %.0f %% of it "
                     "(a gap between frames the volume did not bridge, or a lost vessel)",
                     stem or method, info["n_components"], 100 * kept)
+    extra = {"hull_excess_mm": info["hull_excess_mm"]} if "hull_excess_mm" in info else {}
     return {"mesh_method": method, "watertight": bool(info.get("watertight", False)),
-            "mesh_vertices": len(mesh.vertices), "mesh_kept_fraction": kept,
+            "mesh_vertices": len(mesh.vertices), "mesh_kept_fraction": kept, **extra,
             **score(cfg, mesh, truth_mesh, truth_diameter)}
 
 

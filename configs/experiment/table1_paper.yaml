@@ -16,13 +16,20 @@
 #   2026-12-15, bench/NOTES.md session 15), 4.1 / 2.8 min a job; H100 133 s for V1 free;
 #   breath-hold (189 / 206 slices) ~204 / 221 s on the H100 at session 13's settings.
 # Numbers, free breathing, re-meshed with the paper chain (experiments/README.md "Table I (GPU,
-#   paper preset)", block table1_paper_s15), V1 / V2: INR roughness mean 0.459 / 0.402 mm
+#   paper preset)", block table1_paper), V1 / V2: INR roughness mean 0.459 / 0.402 mm
 #   against compounding 0.313 / 0.314, ASSD 0.52 / 1.48 against 0.38 / 4.20 (V2's compounding
 #   is split by an empty voxel plane between two kept frames), INR diameter error +0.49 / +0.38
 #   mm (compounding +0.80 / +1.20): the diameter holds, the roughness does not. The INR's label
 #   field is striped across the sweep: the exhale frames come in one bundle per breath, 3-6 mm
 #   apart, and the planes constrain it only where they lie.
-#   Breath-hold cells not yet run at these settings. Session 13 (lr 1e-4, all four cells):
+#   On 2 mm slabs (train.slab_mm=2.0, session 16, H200, all four cells; block
+#   table1_paper_slab2): INR roughness mean 0.327 / 0.369 / 0.315 / 0.260 against compounding
+#   0.341 / 0.313 / 0.341 / 0.322 (V1 BH, V1 free, V2 BH, V2 free): lower in three cells; ASSD
+#   0.53 / 0.53 / 0.64 / 0.60 against 0.21 / 0.38 / 0.19 / 0.36, volume +5.1 / +4.3 / +6.4 /
+#   +7.6 %, diameter error +3.70 / +1.21 / +4.01 / +2.44 mm. Fit 187 / 203 s breath-hold, 128 /
+#   129 s free. The paper chain's per-slice hull spans the INR wall's bumps: its radius exceeds
+#   the region's by 0.41-0.75 mm (hull_excess_mm in metrics.json; compounding 0.00).
+#   Breath-hold cells on planes not yet run at these settings. Session 13 (lr 1e-4, all four cells):
 #   roughness 0.59 / 0.54 / 0.35 / 0.55 against 0.34 / 0.31 / 0.34 / 0.32 (V1 BH, V1 free, V2
 #   BH, V2 free), ASSD 2.43 / 0.89 / 2.78 / 2.26 against 0.21 / 0.38 / 0.19 / 0.36 mm.
 # History: lr 1e-3 (the paper's) does not train this network on our sweeps (CPU, 2026-12-14,

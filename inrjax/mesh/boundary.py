@@ -157,3 +157,29 @@ def hull_boundary(
     if not out_p:
         raise MeshingError("points: no slice has 3 or more non-collinear points, no hull to take")
     return SliceBoundary(np.concatenate(out_p), np.concatenate(out_s), sweep_axis, centroids, radii)
+
+
+def area_radii(volume: LabelVolume, level: float = 0.5) -> np.ndarray:
+    """Per slice across ``volume.sweep_axis``, the radius (mm) of the circle with the area of
+    ``prob > level`` (voxel count times the in-plane voxel area): ``[S]``, 0 where empty."""
+    ax = volume.sweep_axis
+    others = [a for a in range(3) if a != ax]
+    count = (np.asarray(volume.prob) > level).sum(axis=tuple(others))
+    pixel = float(volume.spacing_mm[others[0]] * volume.spacing_mm[others[1]])
+    return np.sqrt(count * pixel / np.pi)
+
+
+def hull_excess_mm(hull_radii_mm: np.ndarray, area_radii_mm: np.ndarray) -> float:
+    """Mean over slices of the hull's equivalent radius minus the region's (mm).
+
+    The convex hull spans every bump of a slice's boundary, so a jagged boundary meshes larger
+    than the region it bounds: this is how much, per slice, in radius. About 0.1-0.2 mm for a
+    disc digitised on a 1 mm grid, 0 for a smooth convex region. Slices empty in either are
+    skipped; NaN if all are.
+    """
+    h = np.asarray(hull_radii_mm, np.float64)
+    a = np.asarray(area_radii_mm, np.float64)[: len(h)]
+    h = h[: len(a)]
+    ok = (h > 0) & (a > 0)
+    return float(np.mean(h[ok] - a[ok])) if ok.any() else float("nan")
+

@@ -75,6 +75,7 @@ def reconstruct_points(
     points: np.ndarray, slice_ids: np.ndarray, sweep_axis: int, *, k: int = 4000,
     spacing_mm: float | None = None, resample_mm: float | None = 0.5, normal_k: int = 12,
     depth: int = 8, pointweight: float = 4.0, clip_to_slices: bool = True,
+    area_radii_mm: np.ndarray | None = None,
 ) -> tuple[Mesh, dict]:
     """The paper's chain from a label point cloud with slice ids.
 
@@ -87,6 +88,8 @@ def reconstruct_points(
       resample_mm: perimeter spacing of the hull polygons (None: hull vertices only).
       normal_k, depth, pointweight: see :func:`outward_normals`, :func:`screened_poisson`.
       clip_to_slices: cut the surface at the first and last slice (:func:`clip_to_slab`).
+      area_radii_mm: ``[S]`` per-slice equivalent radius of the labelled region, if known
+        (:func:`inrjax.mesh.boundary.area_radii`): info then adds ``hull_excess_mm``.
     Returns:
       ``(mesh, info)``; info adds ``n_boundary_points`` and ``n_fps_points``.
     """
@@ -102,6 +105,8 @@ def reconstruct_points(
         coord = b.points[:, sweep_axis]
         mesh, info = clip_to_slab(mesh, sweep_axis, float(coord.min()), float(coord.max()))
     info.update(n_boundary_points=int(len(b.points)), n_fps_points=int(kk))
+    if area_radii_mm is not None:
+        info["hull_excess_mm"] = boundary_lib.hull_excess_mm(b.radii_mm, area_radii_mm)
     return mesh, info
 
 
@@ -166,4 +171,5 @@ def reconstruct_paper(
     """
     volume = vessel_only(volume, level)
     pts, ids = (boundary_lib.contour_points if subvoxel else boundary_lib.label_points)(volume, level)
-    return reconstruct_points(pts, ids, volume.sweep_axis, **kwargs)
+    return reconstruct_points(pts, ids, volume.sweep_axis, area_radii_mm=boundary_lib.area_radii(volume, level),
+                              **kwargs)

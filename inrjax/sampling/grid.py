@@ -57,12 +57,23 @@ class Grid:
 
 
 @functools.lru_cache(maxsize=8)
-def make_evaluator(apply: Callable, chunk: int = 65536):
+def make_evaluator(apply: Callable, chunk: int = 65536, supersample: int = 1):
     """Compile ``eval(params, center, half, grid_arrays, start) -> (intensity [chunk], prob [chunk, M])``.
 
     The chunk's voxel centres are computed on the device from ``start`` (the first
-    flat index), so no coordinate array crosses from the host.
+    flat index), so no coordinate array crosses from the host. With ``supersample = s > 1``
+    each voxel's value is the mean over an ``s x s x s`` lattice of points spread evenly over
+    the voxel (offsets ``((0.5 + a) / s - 0.5) * spacing``, ``a = 0..s-1`` per axis): the
+    voxel's average (partial-volume) intensity and class probabilities, not the field at its
+    centre. A field much sharper than the grid, whose wall wiggles within a voxel, then gives
+    a smooth iso-surface instead of an aliased one. Costs ``s^3`` evaluations per voxel; the
+    points are looped over, so memory stays that of one chunk.
     """
+    s = int(supersample)
+    if s < 1:
+        raise ValueError(f"supersample: must be an integer >= 1, got {supersample}")
+    sub = (jnp.arange(s, dtype=jnp.float32) + 0.5) / s - 0.5
+    lattice = jnp.stack(jnp.meshgrid(sub, sub, sub, indexing="ij"), -1).reshape(-1, 3)  # [s^3, 3], voxels
 
     @jax.jit
     def evaluate(params, center, half, origin, spacing, shape, start):
@@ -71,8 +82,22 @@ def make_evaluator(apply: Callable, chunk: int = 65536):
         j = (idx // shape[2]) % shape[1]
         i = idx // (shape[1] * shape[2])
         world = origin + jnp.stack([i, j, k], -1).astype(jnp.float32) * spacing
-        intensity, logits = apply(params, (world - center) / half)
-        return intensity, jax.nn.softmax(logits, -1)
+
+        def at(offset):
+            intensity, logits = apply(params, (world + offset * spacing - center) / half)
+            return intensity, jax.nn.softmax(logits, -1)
+
+        if s == 1:
+            return at(jnp.zeros(3, jnp.float32))
+
+        def add(n, acc):
+            it, pr = at(lattice[n])
+            return acc[0] + it, acc[1] + pr
+
+        it0, pr0 = jax.eval_shape(at, lattice[0])
+        zeros = (jnp.zeros(it0.shape, jnp.float32), jnp.zeros(pr0.shape, jnp.float32))
+        it, pr = jax.lax.fori_loop(0, s**3, add, zeros)
+        return it / s**3, pr / s**3
 
     return evaluate
 
@@ -106,13 +131,15 @@ def evaluate_points(apply: Callable, params, points_unit: np.ndarray, chunk: int
     return np.concatenate(its), np.concatenate(lgs)
 
 
-def sample_field(apply: Callable, params, center_mm, half_extent_mm, grid: Grid, chunk: int = 65536):
-    """Evaluate the field at every voxel centre of ``grid``.
+def sample_field(apply: Callable, params, center_mm, half_extent_mm, grid: Grid, chunk: int = 65536,
+                 supersample: int = 1):
+    """Evaluate the field at every voxel centre of ``grid`` (or, with ``supersample > 1``, average
+    it over each voxel: :func:`make_evaluator`).
 
     Returns:
       ``(intensity [X, Y, Z] float32, probs [X, Y, Z, M] float32)`` (class probabilities).
     """
-    evaluate = make_evaluator(apply, chunk)
+    evaluate = make_evaluator(apply, chunk, supersample)
     n = grid.num_voxels
     args = (
         params, jnp.asarray(center_mm, jnp.float32), jnp.asarray(half_extent_mm, jnp.float32),

@@ -49,3 +49,29 @@ def test_normals_point_outward_on_sphere_including_caps(sphere_case):
     assert np.median(cos) > 0.99
     caps = np.abs(b.points[:, 1]) > 0.9 * R
     assert caps.any() and cos[caps].min() > 0
+
+
+def test_hull_excess_of_a_bumpy_cross_section_against_its_analytic_hull():
+    """A tube whose cross-section is r(t) = R + a cos(k t): the per-slice hull spans the bumps, so
+    its equivalent radius exceeds the region's by what SciPy's hull of the analytic curve gives;
+    a round tube's excess is about 0."""
+    from scipy.spatial import ConvexHull
+
+    from inrjax.mesh.boundary import area_radii, contour_points, hull_boundary, hull_excess_mm
+    from tests.mesh.conftest import volume_from_sdf
+
+    R, a, k = 8.0, 1.0, 9
+    t = np.linspace(0, 2 * np.pi, 20000, endpoint=False)
+    curve = (R + a * np.cos(k * t))[:, None] * np.stack([np.cos(t), np.sin(t)], -1)
+    want = np.sqrt(ConvexHull(curve).volume / np.pi) - np.sqrt(R**2 + a**2 / 2)  # area of r(t): pi (R^2 + a^2/2)
+    assert want > 0.3  # the case is not trivial
+
+    def bumpy(p):  # radial distance to r(t) in the x-z plane: an sdf near the boundary
+        rho, th = np.linalg.norm(p[..., [0, 2]], axis=-1), np.arctan2(p[..., 2], p[..., 0])
+        return rho - (R + a * np.cos(k * th))
+
+    for sdf, expect in ((bumpy, want), (lambda p: np.linalg.norm(p[..., [0, 2]], axis=-1) - R, 0.0)):
+        vol = volume_from_sdf(sdf, [R + a + 2, 2.0, R + a + 2], spacing_mm=0.1)
+        b = hull_boundary(*contour_points(vol), vol.sweep_axis)
+        got = hull_excess_mm(b.radii_mm, area_radii(vol))
+        np.testing.assert_allclose(got, expect, atol=0.03)

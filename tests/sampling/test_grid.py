@@ -25,6 +25,43 @@ def test_chunked_sampling_matches_direct():
     np.testing.assert_allclose(probs.sum(-1), 1.0, atol=1e-5)
 
 
+
+def _half_space(params, x_unit):
+    """An analytic 'field': intensity = the unit x coordinate, class 1 (almost surely) where
+    ``x_unit < params``; the logit step is 1e4 per unit, a wall far sharper than any voxel."""
+    x = x_unit[:, 0]
+    logit = 1e4 * (params - x)
+    return x, jax.numpy.stack([-logit, logit], -1) / 2
+
+
+@pytest.mark.parametrize("s", [2, 3])
+def test_supersampling_averages_each_voxel_over_its_sub_lattice(s):
+    """With ``supersample = s`` a voxel's class probability is the fraction of its s^3 evenly
+    spread points inside the wall (counted here by hand), and a linear intensity averages to its
+    value at the voxel centre; ``s = 1`` is the centre itself."""
+    grid = Grid(origin_mm=(-4.0, 0.0, 0.0), spacing_mm=(1.0, 2.0, 1.0), shape=(9, 2, 3))
+    center, half = np.zeros(3), np.full(3, 10.0)
+    wall = 0.113  # unit coordinates: world x = 1.13 mm, inside voxel i = 5 (centre 1.0 mm)
+    x_mm = grid.origin_mm[0] + np.arange(grid.shape[0]) * grid.spacing_mm[0]
+    sub = ((np.arange(s) + 0.5) / s - 0.5) * grid.spacing_mm[0]
+    want = np.array([np.mean(x + sub < wall * half[0]) for x in x_mm])  # fraction of sub-points inside
+    assert 0 < want[5] < 1 and want[4] == 1 and want[6] == 0
+    intensity, probs = sample_field(_half_space, jax.numpy.float32(wall), center, half, grid, chunk=16,
+                                    supersample=s)
+    np.testing.assert_allclose(probs[..., 1], np.broadcast_to(want[:, None, None], grid.shape), atol=1e-6)
+    np.testing.assert_allclose(intensity, np.broadcast_to((x_mm / half[0])[:, None, None], grid.shape), atol=1e-6)
+    _, centre = sample_field(_half_space, jax.numpy.float32(wall), center, half, grid, chunk=16)
+    np.testing.assert_array_equal(centre[..., 1], (x_mm < wall * half[0]).astype(np.float32)[:, None, None]
+                                  * np.ones(grid.shape))
+
+
+def test_supersample_must_be_a_positive_integer():
+    from inrjax.config import SamplingConfig
+
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="sampling.supersample"):
+            SamplingConfig(supersample=bad)
+
 def test_point_evaluation_in_padded_chunks_matches_direct():
     init, apply = make_field(ModelConfig(num_freqs=2, depth=2, width=16, num_classes=3))
     params = init(jax.random.PRNGKey(0))
