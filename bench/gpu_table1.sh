@@ -17,6 +17,9 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # lr 1e-4 (EXTRA="train.lr=1e-4 train.grad_clip_norm=0 train.lr_final_factor=1 train.keep=last").
 # Next: the breath-hold cells (VOLS=v1,v2 SCANS=breath_hold T1_LIMIT=570, ~8 min), and 2 mm slabs
 # (EXTRA=train.slab_mm=2.0) against the stripes between exhale bundles (bench/NOTES.md session 15).
+# Session 16 ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md). Next:
+# EXTRA="train.slab_mm=2.0 sampling.supersample=3" (partial-volume sampling: on the CPU stand-in
+# volume +7.2 -> +2.6 %, ASSD 1.40 -> 1.23 mm), and the breath-hold cells on planes.
 # Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
