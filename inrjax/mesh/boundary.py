@@ -182,4 +182,3 @@ def hull_excess_mm(hull_radii_mm: np.ndarray, area_radii_mm: np.ndarray) -> floa
     h = h[: len(a)]
     ok = (h > 0) & (a > 0)
     return float(np.mean(h[ok] - a[ok])) if ok.any() else float("nan")
-
