@@ -27,10 +27,17 @@ from inrjax.sampling.grid import Grid
 from inrjax.types import Mesh
 
 
+# What a re-score can change: the meshing and scoring of the saved volumes. Anything else (the
+# sampling, the fit, the compounding itself) made those volumes, so config.json would claim a
+# setting they were not made with.
+RESCORABLE = ("mesh.", "metrics.", "baseline.mesh_method", "baseline.enabled")
+
+
 def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
     """``key.sub=value`` strings (values parsed as YAML) applied to a nested dict, in place.
 
-    A key may be one the run's config predates, if today's schema has it.
+    A key may be one the run's config predates, if today's schema has it. Only the keys in
+    ``RESCORABLE`` are accepted: the saved fields cannot show any other change.
     """
     from inrjax.config import Config
 
@@ -39,6 +46,11 @@ def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
         key, sep, value = o.partition("=")
         if not sep:
             raise ValueError(f"override {o!r}: expected key=value")
+        if not any(key == r or (r.endswith(".") and key.startswith(r)) for r in RESCORABLE):
+            hint = (" (sampling the field again needs its parameters: rerun with checkpoint=true, "
+                    "then resume_from=<run> with the new sampling.*)") if key.startswith("sampling.") else ""
+            raise ValueError(f"override {o!r}: a re-score only re-meshes and re-scores the saved volumes; it "
+                             f"can change {', '.join(RESCORABLE)}, not {key!r}{hint}")
         node, known = cfg, schema
         *parents, leaf = key.split(".")
         for k in parents:

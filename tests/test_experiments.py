@@ -155,6 +155,11 @@ def test_rescore_remeshes_from_saved_fields(table1_dir, tmp_path):
     assert json.loads((d / "config.json").read_text())["mesh"]["method"] == "cubes"
     with pytest.raises(ValueError, match="unknown key"):
         rescore.rescore(d, ["mesh.not_a_key=1"])
+    written = (d / "config.json").read_text()
+    for key in ("sampling.supersample=3", "train.lr=1", "baseline.fill_holes=false"):
+        with pytest.raises(ValueError, match="only re-meshes"):  # the saved volumes cannot show these
+            rescore.rescore(d, [key])
+    assert (d / "config.json").read_text() == written
 
 
 def test_report_rebuilds_readme_and_figures(table1_dir, tmp_path):
