@@ -245,12 +245,12 @@ def equivalent_radius_mm(fg_prob: np.ndarray, grid: Grid, axis: int = 1, level: 
     The first and last ``trim`` fraction of slices are dropped (the sweep's ends).
     Returns ``[K]`` radii in mm.
     """
-    inside = fg_prob > level
-    other = [a for a in range(3) if a != axis]
-    area = inside.sum(axis=tuple(other)) * grid.spacing_mm[other[0]] * grid.spacing_mm[other[1]]
-    k = len(area)
+    from inrjax.mesh.boundary import area_radii
+
+    r = area_radii(fg_prob, grid.spacing_mm, axis, level)
+    k = len(r)
     lo, hi = int(trim * k), int((1 - trim) * k)
-    return np.sqrt(area[lo:hi] / np.pi)
+    return r[lo:hi]
 
 
 def evaluate_holdout(fit_apply, state: FitState, sweep: Sweep, mask: np.ndarray,
@@ -722,7 +722,6 @@ def mesh_and_score(cfg: Config, out: Path, stem: str | None, prob: np.ndarray, g
     return {"mesh_method": method, "watertight": bool(info.get("watertight", False)),
             "mesh_vertices": len(mesh.vertices), "mesh_kept_fraction": kept, **extra,
             **score(cfg, mesh, truth_mesh, truth_diameter)}
-
 
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",

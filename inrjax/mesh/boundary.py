@@ -159,14 +159,13 @@ def hull_boundary(
     return SliceBoundary(np.concatenate(out_p), np.concatenate(out_s), sweep_axis, centroids, radii)
 
 
-def area_radii(volume: LabelVolume, level: float = 0.5) -> np.ndarray:
-    """Per slice across ``volume.sweep_axis``, the radius (mm) of the circle with the area of
-    ``prob > level`` (voxel count times the in-plane voxel area): ``[S]``, 0 where empty."""
-    ax = volume.sweep_axis
-    others = [a for a in range(3) if a != ax]
-    count = (np.asarray(volume.prob) > level).sum(axis=tuple(others))
-    pixel = float(volume.spacing_mm[others[0]] * volume.spacing_mm[others[1]])
-    return np.sqrt(count * pixel / np.pi)
+def area_radii(prob: np.ndarray, spacing_mm, axis: int, level: float = 0.5) -> np.ndarray:
+    """Per slice across ``axis`` of ``prob [X, Y, Z]``, the radius (mm) of the circle with the area
+    of ``prob > level`` (voxel count times the in-plane voxel area, ``spacing_mm [3]``): ``[S]``,
+    0 where empty."""
+    others = [a for a in range(3) if a != axis]
+    area = (np.asarray(prob) > level).sum(axis=tuple(others)) * spacing_mm[others[0]] * spacing_mm[others[1]]
+    return np.sqrt(area / np.pi)
 
 
 def hull_excess_mm(hull_radii_mm: np.ndarray, area_radii_mm: np.ndarray) -> float:

@@ -171,5 +171,5 @@ def reconstruct_paper(
     """
     volume = vessel_only(volume, level)
     pts, ids = (boundary_lib.contour_points if subvoxel else boundary_lib.label_points)(volume, level)
-    return reconstruct_points(pts, ids, volume.sweep_axis, area_radii_mm=boundary_lib.area_radii(volume, level),
-                              **kwargs)
+    return reconstruct_points(pts, ids, volume.sweep_axis, area_radii_mm=boundary_lib.area_radii(
+        volume.prob, volume.spacing_mm, volume.sweep_axis, level), **kwargs)

@@ -94,9 +94,8 @@ def make_evaluator(apply: Callable, chunk: int = 65536, supersample: int = 1):
             it, pr = at(lattice[n])
             return acc[0] + it, acc[1] + pr
 
-        it0, pr0 = jax.eval_shape(at, lattice[0])
-        zeros = (jnp.zeros(it0.shape, jnp.float32), jnp.zeros(pr0.shape, jnp.float32))
-        it, pr = jax.lax.fori_loop(0, s**3, add, zeros)
+        first = jax.tree.map(lambda v: v.astype(jnp.float32), at(lattice[0]))  # float32 sums
+        it, pr = jax.lax.fori_loop(1, s**3, add, first)
         return it / s**3, pr / s**3
 
     return evaluate

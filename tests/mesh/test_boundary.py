@@ -73,5 +73,5 @@ def test_hull_excess_of_a_bumpy_cross_section_against_its_analytic_hull():
     for sdf, expect in ((bumpy, want), (lambda p: np.linalg.norm(p[..., [0, 2]], axis=-1) - R, 0.0)):
         vol = volume_from_sdf(sdf, [R + a + 2, 2.0, R + a + 2], spacing_mm=0.1)
         b = hull_boundary(*contour_points(vol), vol.sweep_axis)
-        got = hull_excess_mm(b.radii_mm, area_radii(vol))
+        got = hull_excess_mm(b.radii_mm, area_radii(vol.prob, vol.spacing_mm, vol.sweep_axis))
         np.testing.assert_allclose(got, expect, atol=0.03)

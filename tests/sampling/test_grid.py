@@ -25,7 +25,6 @@ def test_chunked_sampling_matches_direct():
     np.testing.assert_allclose(probs.sum(-1), 1.0, atol=1e-5)
 
 
-
 def _half_space(params, x_unit):
     """An analytic 'field': intensity = the unit x coordinate, class 1 (almost surely) where
     ``x_unit < params``; the logit step is 1e4 per unit, a wall far sharper than any voxel."""
