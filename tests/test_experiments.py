@@ -78,8 +78,10 @@ def test_table1_multirun_gives_every_cell(table1_dir):
 # Experiments whose first grid point simulates a sweep table1 does not have (another volunteer
 # or another segmenter): they run in their own xdist group, beside the table1 group, on their
 # own cache, so the two slowest chains of this file share the two workers.
-# ablate_budget after perfect_masks: it reuses that sweep from the cache
-OWN_SWEEPS = ("perfect_masks", "ablate_budget", "select_encoding", "table1_learned")
+# ablate_budget and ablate_slab after perfect_masks, select_slab after select_encoding: each
+# reuses that sweep from the cache (same volunteer and segmenter), not simulating it again.
+OWN_SWEEPS = ("perfect_masks", "ablate_budget", "ablate_slab", "select_encoding", "select_slab",
+              "table1_learned")
 
 
 @pytest.fixture(scope="module")
