@@ -19,7 +19,8 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # (EXTRA=train.slab_mm=2.0) against the stripes between exhale bundles (bench/NOTES.md session 15).
 # Session 16 ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md). Next:
 # EXTRA="train.slab_mm=2.0 sampling.supersample=3" (partial-volume sampling: on the CPU stand-in
-# volume +7.2 -> +2.6 %, ASSD 1.40 -> 1.23 mm), and the breath-hold cells on planes.
+# volume +7.2 -> +2.6 %, ASSD 1.40 -> 1.23 mm; breath-hold +7.7 -> +5.1 %, 1.35 -> 1.22 mm), and
+# the breath-hold cells on planes (session 17 got no machine; bench/NOTES.md, Device calls).
 # Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
 mkdir -p "$OUT"
