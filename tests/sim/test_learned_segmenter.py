@@ -104,6 +104,10 @@ LOOP_US = us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=1
 TINY = ro.RolloutConfig(n_frames=40, ultrasound=LOOP_US, learned_segmenter=ls.LearnedSegmenterConfig())
 
 
+# slow (~55 s, most of it compiling the loop with the U-Net in it): the default suite runs the
+# learned loop end to end in table1_learned's debug=tiny smoke test (tests/test_experiments.py);
+# the full sweep's servo acceptance is test_full_v1_sweep_with_learned_segmenter below.
+@pytest.mark.slow
 def test_tiny_loop_servos_on_learned_masks():
     vol, breath = ph.v1().build()
     robot = rb.load_model(probe_radius_mm=LOOP_US.radius_mm)
