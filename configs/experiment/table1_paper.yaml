@@ -31,8 +31,8 @@
 #   the region's by 0.41-0.75 mm (hull_excess_mm in metrics.json; compounding 0.00).
 #   Breath-hold cells on planes not yet run at these settings. Next on the GPU: the four slab
 #   cells with sampling.supersample=3 (partial-volume sampling; CPU stand-ins, 64 px: volume
-#   +7.2 -> +2.6 % free, +7.7 -> +5.1 % breath-hold, ASSD 1.40 -> 1.23 / 1.35 -> 1.22 mm). Session 13 (lr 1e-4, all four cells):
-#   roughness 0.59 / 0.54 / 0.35 / 0.55 against 0.34 / 0.31 / 0.34 / 0.32 (V1 BH, V1 free, V2
+#   +7.2 -> +2.6 % free, +7.7 -> +5.1 % breath-hold, ASSD 1.40 -> 1.23 / 1.35 -> 1.22 mm).
+#   Session 13 (lr 1e-4, all four cells): roughness 0.59 / 0.54 / 0.35 / 0.55 against 0.34 / 0.31 / 0.34 / 0.32 (V1 BH, V1 free, V2
 #   BH, V2 free), ASSD 2.43 / 0.89 / 2.78 / 2.26 against 0.21 / 0.38 / 0.19 / 0.36 mm.
 # History: lr 1e-3 (the paper's) does not train this network on our sweeps (CPU, 2026-12-14,
 #   V1 breath-hold, 128 x 128 frames, first 10 of the 1000 epochs): the label cross-entropy stays
