@@ -23,22 +23,39 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # the breath-hold cells on planes (session 17 got no machine; bench/NOTES.md, Device calls).
 # Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
+CKPT=false; RESAMPLE=${RESAMPLE:-}; RS_LIMIT=${RS_LIMIT:-150}; [ -n "$RESAMPLE" ] && CKPT=true
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv | tee "$OUT/gpu.txt"
 t0=$SECONDS
 timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" "scan=$SCANS" mesh=cubes \
-  baseline.mesh_method=cubes progress=false checkpoint=false sampling.write_nifti=false sampling.write_mha=false \
+  baseline.mesh_method=cubes progress=false "checkpoint=$CKPT" sampling.write_nifti=false sampling.write_mha=false \
   data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
 echo "$NAME rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
+# RESAMPLE=S: each fitted cell sampled again with sampling.supersample=S from its checkpoint (no
+# training; the sweep comes from /tmp/cache, so it is the one that was fitted) into ${NAME}_ssS
+if [ -n "$RESAMPLE" ]; then
+  for cell in "$OUT/$NAME"/*/; do
+    c=$(basename "$cell"); t1=$SECONDS
+    read -r vol scan < <(python -c "import json,sys; c=json.load(open(sys.argv[1])); print(c['volunteer']['name'], c['volunteer']['breathing']['mode'])" "$cell/config.json")
+    timeout -k 10 "$RS_LIMIT" python -m inrjax experiment=table1_paper "volunteer=$vol" "scan=$scan" mesh=cubes \
+      baseline.mesh_method=cubes progress=false checkpoint=true sampling.write_nifti=false sampling.write_mha=false \
+      data.save_sweep=false cache_dir=/tmp/cache "resume_from=$cell" "hydra.run.dir=$OUT/${NAME}_ss$RESAMPLE/$c" \
+      ${EXTRA:-} "sampling.supersample=$RESAMPLE" > "$OUT/${NAME}_ss$RESAMPLE.$c.log" 2>&1
+    echo "${NAME}_ss$RESAMPLE/$c ($vol $scan) rc=$? $((SECONDS - t1)) s" | tee -a "$OUT/stages.txt"
+  done
+  cp "$OUT/$NAME/multirun.yaml" "$OUT/${NAME}_ss$RESAMPLE/" 2>/dev/null
+fi
 grep -v warp "$OUT/$NAME.log" | grep -E "^\s+(fit_seconds|final_loss|kept_|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
 # one tarball per cell (the device tool returns files of at most 16 MB); meshes are redone by rescore
-for cell in "$OUT/$NAME"/*/; do
-  c=$(basename "$cell")
-  tar czf "$OUT/${NAME}_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
-    -C "$OUT" "$NAME/$c" "$NAME/multirun.yaml" 2>/dev/null
+for block in "$NAME" ${RESAMPLE:+"${NAME}_ss$RESAMPLE"}; do
+  for cell in "$OUT/$block"/*/; do
+    c=$(basename "$cell")
+    tar czf "$OUT/${block}_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
+      -C "$OUT" "$block/$c" "$block/multirun.yaml" 2>/dev/null
+  done
+  rm -rf "${OUT:?}/$block"
 done
-rm -rf "$OUT/$NAME"
 if [ "${SIM_BENCH:-1}" = 1 ]; then
   (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
   (timeout 120 python bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_rollout.txt")
