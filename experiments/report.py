@@ -49,13 +49,18 @@ TABLE1_EXTRA = {
                              "hydra.sweep.dir=multirun/table1_learned_seeds8/V   # V = v1, v2",
     # the paper preset at session 13's settings (the experiment's defaults before session 15)
     "table1_paper_lr1e-4": "python -m inrjax -m experiment=table1_paper train.lr=1e-4 train.grad_clip_norm=0 "
-                           "train.lr_final_factor=1 train.keep=last",
+                           "train.lr_final_factor=1 train.keep=last sampling.supersample=1",
+    # the paper preset's session 18 fits read at voxel centres (before supersample=3 was its setting)
+    "table1_paper_ss1": "python -m inrjax -m experiment=table1_paper sampling.supersample=1 "
+                        "hydra.sweep.dir=multirun/table1_paper_ss1/s18",
+    # session 15's free cells (supersample=1, and the code of then: c09e168)
+    "table1_paper_s15": "python -m inrjax -m experiment=table1_paper scan=free sampling.supersample=1",
     # the paper preset on 2 mm / 4 mm slabs (session 16): every training point moved off its plane
     # by U(-slab/2, slab/2) along the frame normal, against the stripes between exhale bundles
     "table1_paper_slab2": "python -m inrjax -m experiment=table1_paper train.slab_mm=2.0 "
-                          "hydra.sweep.dir=multirun/table1_paper_slab2/s16",
+                          "sampling.supersample=1 hydra.sweep.dir=multirun/table1_paper_slab2/s16",
     "table1_paper_slab4": "python -m inrjax -m experiment=table1_paper scan=free train.slab_mm=4.0 "
-                          "hydra.sweep.dir=multirun/table1_paper_slab4/s16",
+                          "sampling.supersample=1 hydra.sweep.dir=multirun/table1_paper_slab4/s16",
     # the robot loop at a 4 ms physics step (configs/sim/fast_physics.yaml): other sweeps
     "table1_fast_physics": "python -m inrjax -m experiment=table1 sim=fast_physics "
                            "hydra.sweep.dir=multirun/table1_fast_physics/s11",
