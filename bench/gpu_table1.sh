@@ -15,12 +15,12 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # lowest-loss epoch (session 15: the loss falls to epoch 1000, no rise or spike at 256 px; run
 # then as NAME=table1_paper_lr3e-5_clip1_cos_best EXTRA="... train.keep=best"). Session 13 ran
 # lr 1e-4 (EXTRA="train.lr=1e-4 train.grad_clip_norm=0 train.lr_final_factor=1 train.keep=last").
-# Next: the breath-hold cells (VOLS=v1,v2 SCANS=breath_hold T1_LIMIT=570, ~8 min), and 2 mm slabs
-# (EXTRA=train.slab_mm=2.0) against the stripes between exhale bundles (bench/NOTES.md session 15).
-# Session 16 ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md). Next:
-# EXTRA="train.slab_mm=2.0 sampling.supersample=3" (partial-volume sampling: on the CPU stand-in
-# volume +7.2 -> +2.6 %, ASSD 1.40 -> 1.23 mm; breath-hold +7.7 -> +5.1 %, 1.35 -> 1.22 mm), and
-# the breath-hold cells on planes (session 17 got no machine; bench/NOTES.md, Device calls).
+# Session 16 ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md).
+# Session 18 ran all four on planes with RESAMPLE=3 (one breath-hold cell a call, T1_LIMIT=400;
+# both free cells in one call, T1_LIMIT=480 RS_LIMIT=45); the experiment now sets
+# sampling.supersample=3. Next: V1 free on 2 mm slabs at
+# supersample=3 (its roughness, 0.429 against compounding's 0.313, is the stripes between
+# exhale bundles): VOLS=v1 SCANS=free NAME=table1_paper_slab2_ss3 EXTRA=train.slab_mm=2.0.
 # Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
 CKPT=false; RESAMPLE=${RESAMPLE:-}; RS_LIMIT=${RS_LIMIT:-150}; [ -n "$RESAMPLE" ] && CKPT=true
@@ -47,17 +47,15 @@ if [ -n "$RESAMPLE" ]; then
   cp "$OUT/$NAME/multirun.yaml" "$OUT/${NAME}_ss$RESAMPLE/" 2>/dev/null
 fi
 grep -v warp "$OUT/$NAME.log" | grep -E "^\s+(fit_seconds|final_loss|kept_|train_frames|frames|total_seconds|laplacian|assd|volume_change|diameter_error|dice)|Launching|#[0-9]" | tail -60
-# one tarball per cell (the device tool returns files of at most 16 MB); meshes are redone by rescore
+# one tarball per block, the logs in one more: the device tool returns at most 8 files of at most
+# 16 MB (a cell is 1.4-2.1 MB without its checkpoints and STL/PLY meshes, redone by rescore)
 for block in "$NAME" ${RESAMPLE:+"${NAME}_ss$RESAMPLE"}; do
-  for cell in "$OUT/$block"/*/; do
-    c=$(basename "$cell")
-    tar czf "$OUT/${block}_$c.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' \
-      -C "$OUT" "$block/$c" "$block/multirun.yaml" 2>/dev/null
-  done
+  tar czf "$OUT/$block.tgz" --exclude=checkpoints --exclude='*.stl' --exclude='mesh*.ply' -C "$OUT" "$block"
   rm -rf "${OUT:?}/$block"
 done
 if [ "${SIM_BENCH:-1}" = 1 ]; then
   (timeout 80 python bench/sim_images.py --frames 64 --volunteers 8 --repeats 3 2>&1 | grep -v warp | tee "$OUT/sim_images.txt")
   (timeout 120 python bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 8 2>&1 | grep -v warp | tee "$OUT/sim_rollout.txt")
 fi
+(cd "$OUT" && tar czf logs.tgz ./*.log && rm -f ./*.log)
 cat "$OUT/stages.txt"
