@@ -61,6 +61,7 @@ def _run(args, cwd):
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow  # ~40 s; the default suite runs a CLI multirun in tests/test_experiments.py (table1)
 def test_cli_multirun_debug_tiny(tmp_path):
     r = _run(["--multirun", "debug=tiny", "data=synthetic", "breathing=none", "seed=0,1",
               f"hydra.sweep.dir={tmp_path}/mr"], cwd=tmp_path)

@@ -101,9 +101,23 @@ def test_experiment_with_its_own_sweeps_runs_at_debug_tiny(experiment, own_cache
     run_first_grid_point(experiment, own_cache, tmp_path)
 
 
+# The smoke runs fit one seed: the seed axis doubles a tiny job's time (each seed is meshed and
+# scored), and the vmapped seeds are exercised by the table1 multirun and by this experiment,
+# which keeps its own.
+KEEPS_ITS_SEEDS = "no_compensation"
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e.startswith("ablate_")])
+def test_ablations_vmap_seeds_inside_each_job(experiment):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"experiment={experiment}"])
+    assert cfg.seeds >= 3
+
+
 def run_first_grid_point(experiment: str, cache: Path, out: Path) -> None:
     """Run the experiment's first grid point at debug=tiny in-process and check its metrics."""
-    overrides = [f"experiment={experiment}", *first_grid_point(experiment), *TINY, f"cache_dir={cache}"]
+    seeds = [] if experiment == KEEPS_ITS_SEEDS else ["seeds=1"]
+    overrides = [f"experiment={experiment}", *first_grid_point(experiment), *TINY, *seeds, f"cache_dir={cache}"]
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
     assert cfg.experiment == experiment
