@@ -18,9 +18,9 @@ OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,fre
 # Session 16 ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md).
 # Session 18 ran all four on planes with RESAMPLE=3 (one breath-hold cell a call, T1_LIMIT=400;
 # both free cells in one call, T1_LIMIT=480 RS_LIMIT=45); the experiment now sets
-# sampling.supersample=3. Next: V1 free on 2 mm slabs at
-# supersample=3 (its roughness, 0.429 against compounding's 0.313, is the stripes between
-# exhale bundles): VOLS=v1 SCANS=free NAME=table1_paper_slab2_ss3 EXTRA=train.slab_mm=2.0.
+# sampling.supersample=3. Next: V1 free on 2 mm slabs at supersample=3 (its roughness, 0.429
+# against compounding's 0.313, is the stripes between exhale bundles):
+#   VOLS=v1 SCANS=free NAME=table1_paper_slab2_ss3 EXTRA=train.slab_mm=2.0
 # Pass INRJAX_GIT_SHA=<local HEAD>: the device's .git is stale.
 NAME=${NAME:-table1_paper}
 CKPT=false; RESAMPLE=${RESAMPLE:-}; RS_LIMIT=${RS_LIMIT:-150}; [ -n "$RESAMPLE" ] && CKPT=true
