@@ -356,8 +356,11 @@ def run_facts(runs: list[Run]) -> str:
     kinds = sorted({f"{e.get('device_kind', e.get('backend'))} ({e.get('backend')})" for e in envs})
     total = sum(float(r.metrics.get("total_seconds", 0.0)) for r in runs)
     shas = sorted({str(e.get("git_sha"))[:8] for e in envs})
+    resumed = sum("resumed_after_chunk" in r.metrics for r in runs)
+    note = (f"; {resumed} resumed from checkpoints, whose time before them is not counted"
+            if resumed else "")
     return (f"{len(runs)} jobs on {', '.join(kinds) or 'unknown device'}; "
-            f"{total / 60:.1f} min of job time in all (commit {', '.join(shas)})")
+            f"{total / 60:.1f} min of job time in all{note} (commit {', '.join(shas)})")
 
 
 def put_in_readme(readme: Path, name: str, body: str) -> None:

@@ -581,6 +581,8 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
     }
+    if store is not None and store.restored_step:  # fit_seconds then leaves out the chunks before
+        metrics.update(resumed_from=str(store.directory), resumed_after_chunk=store.restored_step)
     if tcfg.keep != "last":  # which epoch's (or step's) parameters the field is, seed 0's
         kept_step = int(states[0].kept_step)
         metrics.update(kept_loss=float(states[0].kept_loss),

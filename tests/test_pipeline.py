@@ -80,3 +80,29 @@ def test_compounding_on_a_grid_finer_than_the_pixels_stays_whole():
     d, vol = dice(True)
     assert d > 0.95 and abs(vol - 1) < 0.05, (d, vol)
     assert dice(False)[0] < 0.5  # the failure this avoids
+
+
+def test_finished_run_is_sampled_again_from_its_checkpoint_without_training(tmp_path):
+    """``resume_from=<run> sampling.supersample=2`` restores the last chunk, trains nothing, and
+    says so in metrics.json; the field is the same fit read at another sampling."""
+    from experiments.results import find_runs
+    from experiments.tables import run_facts
+
+    base = ["debug=tiny", "progress=false", "data=synthetic", "breathing=none", "checkpoint=true",
+            "sampling.write_nifti=false", "sampling.write_mha=false"]
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        first = config_lib.to_typed(compose(config_name="config", overrides=base))
+        again = config_lib.to_typed(compose(config_name="config", overrides=[
+            *base, f"resume_from={tmp_path / 'a'}", "sampling.supersample=2"]))
+    a = pipeline.run(first, tmp_path / "a")
+    b = pipeline.run(again, tmp_path / "b")
+    chunks = len(json.loads((tmp_path / "a" / "history.json").read_text()))
+    assert "resumed_after_chunk" not in a
+    assert b["resumed_after_chunk"] == chunks and b["resumed_from"] == str(tmp_path / "a" / "checkpoints")
+    assert b["final_loss"] == a["final_loss"]  # the same parameters: the restored history, no new step
+    assert not (tmp_path / "b" / "checkpoints").exists()  # saved to the run it resumed, nothing new
+    pa, pb = (np.load(tmp_path / d / "fields.npz")["inr"] for d in "ab")
+    assert pa.shape == pb.shape and not np.array_equal(pa, pb)
+    assert np.mean(np.abs(pa - pb)) < 0.05  # partial volume moves the wall's voxels only
+    facts = run_facts(find_runs(tmp_path))
+    assert facts.startswith("2 jobs") and "1 resumed from checkpoints" in facts

@@ -73,6 +73,7 @@ class CheckpointStore:
                 )
         else:
             write_text(fp_path, json.dumps(fp, indent=2, sort_keys=True))
+        self.restored_step: int | None = None  # set by restore_latest: the chunk a run resumed after
         self.manager = ocp.CheckpointManager(
             self.directory,
             options=ocp.CheckpointManagerOptions(
@@ -104,6 +105,7 @@ class CheckpointStore:
                         state=ocp.args.StandardRestore(like), history=ocp.args.JsonRestore()
                     ),
                 )
+                self.restored_step = step
                 return step, restored["state"], list(restored["history"])
             except Exception as e:  # orbax raises many kinds on damaged files
                 warnings.warn(f"checkpoint step {step} in {self.directory} is corrupt "
