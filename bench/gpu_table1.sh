@@ -27,21 +27,23 @@ CKPT=false; RESAMPLE=${RESAMPLE:-}; RS_LIMIT=${RS_LIMIT:-150}; [ -n "$RESAMPLE" 
 mkdir -p "$OUT"
 export XLA_PYTHON_CLIENT_PREALLOCATE=false PYTHONUNBUFFERED=1 MUJOCO_GL=egl JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv | tee "$OUT/gpu.txt"
+# the fit's and the resampling's settings (a checkpoint is resumed only under the same data.*)
+COMMON=(experiment=table1_paper mesh=cubes baseline.mesh_method=cubes progress=false sampling.write_nifti=false
+        sampling.write_mha=false data.save_sweep=false cache_dir=/tmp/cache)
 t0=$SECONDS
-timeout -k 10 "$T1_LIMIT" python -m inrjax -m experiment=table1_paper "volunteer=$VOLS" "scan=$SCANS" mesh=cubes \
-  baseline.mesh_method=cubes progress=false "checkpoint=$CKPT" sampling.write_nifti=false sampling.write_mha=false \
-  data.save_sweep=false cache_dir=/tmp/cache "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
+timeout -k 10 "$T1_LIMIT" python -m inrjax -m "${COMMON[@]}" "volunteer=$VOLS" "scan=$SCANS" "checkpoint=$CKPT" \
+  "hydra.sweep.dir=$OUT/$NAME" ${EXTRA:-} > "$OUT/$NAME.log" 2>&1
 echo "$NAME rc=$? $((SECONDS - t0)) s" | tee -a "$OUT/stages.txt"
 # RESAMPLE=S: each fitted cell sampled again with sampling.supersample=S from its checkpoint (no
 # training; the sweep comes from /tmp/cache, so it is the one that was fitted) into ${NAME}_ssS
 if [ -n "$RESAMPLE" ]; then
   for cell in "$OUT/$NAME"/*/; do
     c=$(basename "$cell"); t1=$SECONDS
-    read -r vol scan < <(python -c "import json,sys; c=json.load(open(sys.argv[1])); print(c['volunteer']['name'], c['volunteer']['breathing']['mode'])" "$cell/config.json")
-    timeout -k 10 "$RS_LIMIT" python -m inrjax experiment=table1_paper "volunteer=$vol" "scan=$scan" mesh=cubes \
-      baseline.mesh_method=cubes progress=false checkpoint=true sampling.write_nifti=false sampling.write_mha=false \
-      data.save_sweep=false cache_dir=/tmp/cache "resume_from=$cell" "hydra.run.dir=$OUT/${NAME}_ss$RESAMPLE/$c" \
-      ${EXTRA:-} "sampling.supersample=$RESAMPLE" > "$OUT/${NAME}_ss$RESAMPLE.$c.log" 2>&1
+    read -r vol scan < <(python -c "from experiments.results import load_run; import sys
+r = load_run(sys.argv[1]); print(r.volunteer, r.scan)" "$cell")
+    timeout -k 10 "$RS_LIMIT" python -m inrjax "${COMMON[@]}" "volunteer=$vol" "scan=$scan" checkpoint=true \
+      "resume_from=$cell" "hydra.run.dir=$OUT/${NAME}_ss$RESAMPLE/$c" ${EXTRA:-} "sampling.supersample=$RESAMPLE" \
+      > "$OUT/${NAME}_ss$RESAMPLE.$c.log" 2>&1
     echo "${NAME}_ss$RESAMPLE/$c ($vol $scan) rc=$? $((SECONDS - t1)) s" | tee -a "$OUT/stages.txt"
   done
   cp "$OUT/$NAME/multirun.yaml" "$OUT/${NAME}_ss$RESAMPLE/" 2>/dev/null
