@@ -14,6 +14,8 @@ from typing import Any, Dict, List, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
+from inrjax import settings
+
 
 @dataclass
 class DataConfig:
@@ -40,6 +42,15 @@ class DataConfig:
     holdout_every: int = 4
     save_sweep: bool = True
 
+    def __post_init__(self):
+        settings.one_of("data.kind", self.kind, ("synthetic", "npz", "plus", "sim"))
+        settings.integer_at_least("data.holdout_every", self.holdout_every, 0)
+        for key in ("num_frames", "width_px", "height_px"):
+            settings.integer_at_least(f"data.{key}", getattr(self, key), 2)
+        for key in ("length_mm", "radius_mm", "breathing_period_s", "frame_rate_hz"):
+            settings.positive(f"data.{key}", getattr(self, key))
+        settings.at_least("data.breathing_mm", self.breathing_mm, 0.0)
+
 
 @dataclass
 class InrConfig:
@@ -54,8 +65,9 @@ class InrConfig:
     dtype: str = "float32"  # or "bfloat16": hidden layers' matmuls and activations (GPU, bench/NOTES.md)
 
     def __post_init__(self):
-        if self.dtype not in ("float32", "bfloat16"):
-            raise ValueError(f"inr.dtype: must be 'float32' or 'bfloat16', got {self.dtype!r}")
+        from inrjax.inr.siren import ModelConfig  # the network's own ranges (inr.depth >= 1, ...)
+
+        ModelConfig(**dataclasses.asdict(self))
 
 
 @dataclass
@@ -79,14 +91,9 @@ class TrainSchema:
     ema_decay: float = 0.999  # keep=ema: the average's decay per step
 
     def __post_init__(self):
-        if self.keep not in ("last", "best", "ema"):
-            raise ValueError(f"train.keep: must be 'last', 'best' or 'ema', got {self.keep!r}")
-        if not 0.0 < self.ema_decay < 1.0:
-            raise ValueError(f"train.ema_decay: must be in (0, 1), got {self.ema_decay!r}")
-        if not self.grad_clip_norm >= 0:
-            raise ValueError(f"train.grad_clip_norm: must be >= 0 (0: off), got {self.grad_clip_norm!r}")
-        if not self.adam_eps > 0:
-            raise ValueError(f"train.adam_eps: must be > 0, got {self.adam_eps!r}")
+        from inrjax.inr.train import TrainConfig  # the schedule's own ranges (train.steps >= 1, ...)
+
+        TrainConfig(**{k: v for k, v in dataclasses.asdict(self).items() if k != "name"})
 
 
 @dataclass
@@ -104,8 +111,9 @@ class SamplingConfig:
 
     def __post_init__(self):
         # Checked here, not at sampling time: a bad value would otherwise surface only after the fit.
-        if isinstance(self.supersample, bool) or int(self.supersample) != self.supersample or self.supersample < 1:
-            raise ValueError(f"sampling.supersample: must be an integer >= 1, got {self.supersample!r}")
+        settings.positive("sampling.spacing_mm", self.spacing_mm)
+        settings.integer_at_least("sampling.chunk", self.chunk, 1)
+        settings.integer_at_least("sampling.supersample", self.supersample, 1)
 
 
 @dataclass
@@ -160,6 +168,11 @@ class BreathingConfig:
     motion_w_prior: float = 0.0
     motion_hold_estimate: bool = False
 
+    def __post_init__(self):
+        settings.one_of("breathing.mode", self.mode, ("exhale", "button", "none", "motion"))
+        settings.positive("breathing.half_window_s", self.half_window_s)
+        settings.integer_at_least("breathing.stride", self.stride, 1)
+
 
 @dataclass
 class QcConfig:
@@ -173,6 +186,12 @@ class QcConfig:
     window: int = 5
     reference: str = "centred"
     max_shift_rel: float = 0.5
+
+    def __post_init__(self):
+        settings.positive("qc.max_rel_change", self.max_rel_change)
+        settings.integer_at_least("qc.window", self.window, 1)
+        settings.one_of("qc.reference", self.reference, ("causal", "centred"))
+        settings.positive("qc.max_shift_rel", self.max_shift_rel)
 
 
 @dataclass
@@ -188,10 +207,12 @@ class MeshConfig:
 
     def __post_init__(self):
         # Checked here, not at meshing time: a bad value would otherwise surface only after the fit.
-        if self.fps_spacing_mm is not None and not self.fps_spacing_mm > 0:
-            raise ValueError(f"mesh.fps_spacing_mm: must be > 0 mm or null, got {self.fps_spacing_mm}")
-        if not self.fps_k >= 1:
-            raise ValueError(f"mesh.fps_k: must be >= 1, got {self.fps_k}")
+        settings.one_of("mesh.method", self.method, ("cubes", "paper"))
+        settings.open_interval("mesh.level", self.level, 0.0, 1.0)
+        if self.fps_spacing_mm is not None:
+            settings.positive("mesh.fps_spacing_mm", self.fps_spacing_mm)
+        settings.integer_at_least("mesh.fps_k", self.fps_k, 1)
+        settings.integer_at_least("mesh.poisson_depth", self.poisson_depth, 1)
 
 
 @dataclass
@@ -210,6 +231,10 @@ class BaselineConfig:
     mesh_method: Optional[str] = None
     coarsen_to_pixels: bool = True
 
+    def __post_init__(self):
+        if self.mesh_method is not None:
+            settings.one_of("baseline.mesh_method", self.mesh_method, ("cubes", "paper"))
+
 
 @dataclass
 class MetricsConfig:
@@ -218,6 +243,11 @@ class MetricsConfig:
     n_samples: int = 20000
     dice_spacing_mm: float = 1.0
     roughness_end_margin_mm: float = 2.0  # roughness of the wall: caps at the sweep's ends left out
+
+    def __post_init__(self):
+        settings.integer_at_least("metrics.n_samples", self.n_samples, 1)
+        settings.positive("metrics.dice_spacing_mm", self.dice_spacing_mm)
+        settings.at_least("metrics.roughness_end_margin_mm", self.roughness_end_margin_mm, 0.0)
 
 
 @dataclass
@@ -230,6 +260,10 @@ class Config:
     cache_dir: simulated sweeps are kept here and reused by runs of the same volunteer and
       robot settings, and ``python -m inrjax`` keeps JAX's compilation cache in its ``jax/``
       (``null``: always simulate and compile; ``JAX_COMPILATION_CACHE_DIR`` overrides).
+    overwrite: run in an output folder that already holds a finished run (its ``metrics.json``),
+      replacing it; without it such a folder is refused before anything is written.
+    allow_label_collapse: end with exit status 0 even when the label head collapsed to the
+      class prior (``label_collapsed`` in ``metrics.json``); without it the run ends non-zero.
     """
 
     experiment: str = "default"
@@ -239,6 +273,8 @@ class Config:
     progress: bool = True
     checkpoint: bool = True
     resume_from: Optional[str] = None
+    overwrite: bool = False
+    allow_label_collapse: bool = False
     data: DataConfig = field(default_factory=DataConfig)
     inr: InrConfig = field(default_factory=InrConfig)
     train: TrainSchema = field(default_factory=TrainSchema)
@@ -251,6 +287,13 @@ class Config:
     # Simulator groups: free-form here, validated by sim/ (which owns their schema).
     volunteer: Optional[Dict[str, Any]] = None
     sim: Optional[Dict[str, Any]] = None
+
+    def __post_init__(self):
+        settings.integer_at_least("seeds", self.seeds, 1)
+        settings.integer_at_least("seed", self.seed, 0)
+        if self.resume_from is not None and not self.checkpoint:
+            raise settings.SettingError(f"resume_from={self.resume_from!r} needs checkpoint=true (it resumes "
+                                        "from that run's checkpoints)")
 
 
 SUBCONFIGS = {"data": DataConfig, "inr": InrConfig, "train": TrainSchema, "sampling": SamplingConfig,
@@ -282,8 +325,16 @@ def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
     out = {}
     for k, v in cfg.items():
         if k not in kinds:
-            raise ValueError(f"config: unknown key {k!r}")
-        out[k] = sub[k](**v) if k in sub else v
+            raise settings.SettingError(f"config: unknown key {k!r} (known: {', '.join(sorted(kinds))})")
+        if k in sub:
+            known = {f.name for f in dataclasses.fields(sub[k])}
+            unknown = sorted(set(v) - known)
+            if unknown:  # e.g. `+train.stpes=5`: a typo that would otherwise be a raw TypeError
+                raise settings.SettingError(f"config: unknown key {k}.{unknown[0]} (known {k} keys: "
+                                            f"{', '.join(sorted(known))})")
+            out[k] = sub[k](**v)
+        else:
+            out[k] = v
     return Config(**out)
 
 

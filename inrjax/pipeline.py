@@ -535,18 +535,49 @@ def write_selection(path: Path, sweep: Sweep, train_mask: np.ndarray, held: np.n
     write_npz(path, **arrays)
 
 
+class RunRefusedError(RuntimeError):
+    """The run would overwrite a finished run, or resume from nothing; nothing was written."""
+
+
+class LabelCollapsedError(RuntimeError):
+    """The label head never left the class prior; the run's outputs are written, its exit is non-zero."""
+
+
+def check_output_dir(cfg: Config, out: Path) -> None:
+    """Refuse, before any work, an output folder holding a finished run (without ``overwrite``) and a
+    ``resume_from`` that holds no checkpoints (it would train from scratch and look like a resume)."""
+    if (out / "metrics.json").exists() and not cfg.overwrite:
+        raise RunRefusedError(f"{out} already holds a finished run (metrics.json); use another output folder, "
+                              "or overwrite=true to replace it")
+    if cfg.resume_from is not None:
+        ckpt = Path(cfg.resume_from) / "checkpoints"
+        if not Path(cfg.resume_from).is_dir():
+            raise RunRefusedError(f"resume_from={cfg.resume_from}: no such run folder")
+        if not (ckpt / "fingerprint.json").is_file():
+            raise RunRefusedError(f"resume_from={cfg.resume_from}: holds no checkpoints ({ckpt}/fingerprint.json "
+                                  "is missing), so there is nothing to resume")
+
+
 def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
-    """Run the main job and write its outputs into ``out_dir``; returns the metrics."""
+    """Run the main job and write its outputs into ``out_dir``; returns the metrics.
+
+    Nothing is written until the inputs have loaded.
+
+    Raises:
+      RunRefusedError: ``out_dir`` holds a finished run, or ``resume_from`` holds no checkpoints.
+      LabelCollapsedError: after writing every output, when the label head collapsed and
+        ``allow_label_collapse`` is off.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_dir(cfg, out)
     t_start = time.perf_counter()
-    write_json(out / "config.json", as_dict(cfg))
-    write_json(out / "env.json", environment())
 
     sweep, truth = load_data(cfg)
     if cfg.breathing.mode == "motion" and cfg.breathing.motion_w_from_truth:
         cfg = oracle_motion(cfg, truth)
-        write_json(out / "config.json", as_dict(cfg))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "config.json", as_dict(cfg))
+    write_json(out / "env.json", environment())
     if cfg.data.kind == "sim" and cfg.data.save_sweep:
         from inrjax.data.sweeps import save_sweep
 
@@ -648,6 +679,10 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     metrics["total_seconds"] = time.perf_counter() - t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
+    if metrics.get("label_collapsed") and not cfg.allow_label_collapse:
+        raise LabelCollapsedError(f"the label head collapsed to the class prior (label_collapsed in "
+                                  f"{out / 'metrics.json'}): no vessel was learned; try a lower train.lr, or "
+                                  "allow_label_collapse=true to accept it")
     return metrics
 
 

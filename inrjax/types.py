@@ -19,6 +19,7 @@ ProbeKind = Literal["convex", "linear"]
 # pose chain of a few matrices stays far below this, a scaled or sheared
 # matrix does not.
 RIGID_TOL = 1e-4
+UINT8_SCALE = 255.0  # uint8 grey level -> [0, 1]
 
 
 class SweepError(ValueError):
@@ -104,6 +105,13 @@ class Sweep:
     force: np.ndarray | None = None
     button: np.ndarray | None = None
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        # uint8 grey levels (a PLUS or PNG recording, a user's npz) become [0, 1] on load;
+        # metadata["intensity_scale"] = 255 undoes it exactly (round(frames * 255)).
+        if getattr(self.frames, "dtype", None) == np.uint8:
+            self.frames = np.asarray(self.frames).astype(np.float32) / np.float32(UINT8_SCALE)
+            self.metadata = {**self.metadata, "intensity_scale": UINT8_SCALE}
 
     @property
     def num_frames(self) -> int:

@@ -71,6 +71,13 @@ def validate_sweep(sweep: Sweep, *, require_labels: bool = True) -> None:
             f"geometry {g.width_px}x{g.height_px}"
         )
     check_finite("frames", frames)
+    if not np.issubdtype(frames.dtype, np.floating):
+        raise SweepError(f"frames: dtype {frames.dtype} is not float intensities in [0, 1] or uint8 grey levels")
+    outside = ((frames < 0) | (frames > 1)).reshape(n, -1).any(axis=1)
+    if outside.any():
+        i = _first_bad(outside)
+        raise SweepError(f"frames: frame {i} has intensities in [{frames[i].min():.4g}, {frames[i].max():.4g}], "
+                         "outside [0, 1] (float frames are intensities in [0, 1]; uint8 frames are scaled by 1/255)")
     if not np.issubdtype(labels.dtype, np.integer):
         raise SweepError(f"labels: dtype must be integer, got {labels.dtype}")
     out = (labels < 0) | (labels >= sweep.num_classes)

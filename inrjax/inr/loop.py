@@ -19,6 +19,36 @@ from inrjax.inr.train import Fit, FitState, Hyper
 from inrjax.io.checkpoints import CheckpointStore
 
 
+# The loss terms of the fit's two heads, as the chunk metrics name them.
+HEAD_LOSSES = {"mse": "intensity", "ce": "label"}
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A chunk of the fit ended with a NaN or infinite loss; the message names the chunk, the head
+    and the last finite checkpoint (the state is not saved)."""
+
+
+def check_finite_losses(metrics: dict[str, Any], chunk: int, num_chunks: int, steps_per_chunk: int,
+                        checkpoints: CheckpointStore | None) -> None:
+    """Raise :class:`NonFiniteLossError` if a chunk's mean loss (``[]``, or ``[V]`` for a cohort) is
+    not finite, naming the heads (intensity, label) whose loss is not."""
+    total = np.atleast_1d(np.asarray(metrics["loss"], np.float64))
+    if np.isfinite(total).all():
+        return
+    v = int(np.flatnonzero(~np.isfinite(total))[0])
+    heads = [f"{head} ({key} = {np.atleast_1d(metrics[key])[v]})" for key, head in HEAD_LOSSES.items()
+             if key in metrics and not np.isfinite(np.atleast_1d(metrics[key])[v])]
+    what = " and ".join(heads) if heads else f"regulariser (total loss = {total[v]}, both heads finite)"
+    who = f" of cohort member {v}" if total.size > 1 else ""
+    steps = checkpoints.all_steps() if checkpoints is not None else []
+    last = (f"the last finite checkpoint is chunk {steps[-1]} in {checkpoints.directory}" if steps else
+            "no checkpoint was saved before it" if checkpoints is not None else "checkpoints are off")
+    raise NonFiniteLossError(
+        f"non-finite loss in chunk {chunk} of {num_chunks} (steps {(chunk - 1) * steps_per_chunk + 1}-"
+        f"{chunk * steps_per_chunk}){who}: the {what} head loss is not finite; the fit is stopped and "
+        f"this chunk is not saved; {last}. A lower train.lr or train.grad_clip_norm > 0 may help.")
+
+
 @functools.lru_cache(maxsize=64)
 def compiled(fit: Fit, cohort: bool):
     """``(init, run_chunk)`` jitted, vmapped over the leading volunteer axis for a cohort.
@@ -61,6 +91,8 @@ def run_fit(
         volunteers over; the cohort is padded to a multiple of its size and unpadded on return.
     Returns:
       ``(state, history)``; ``history`` holds per-chunk mean metrics, with ``chunk``.
+    Raises:
+      NonFiniteLossError: a chunk's loss is NaN or infinite (that chunk is not saved).
     """
     init, chunk = compiled(fit, cohort)
     num_volunteers = None
@@ -88,6 +120,7 @@ def run_fit(
             t0 = time.perf_counter()
             state, m = chunk(state, data, hyper)
             m = jax.device_get(m)
+            check_finite_losses(m, c + 1, fit.num_chunks, fit.steps_per_chunk, checkpoints)
             active_steps = float(np.sum(m.pop("active_steps")))
             m = {k: float(np.mean(v)) for k, v in m.items()}
             dt = time.perf_counter() - t0

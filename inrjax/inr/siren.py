@@ -17,6 +17,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from inrjax import settings
 from inrjax.inr.encoding import positional_encoding
 
 
@@ -50,6 +51,15 @@ class ModelConfig:
     hidden_omega0: float = 30.0
     num_classes: int = 2
     dtype: str = "float32"
+
+    def __post_init__(self) -> None:
+        settings.integer_at_least("inr.num_freqs", self.num_freqs, 0)
+        settings.integer_at_least("inr.depth", self.depth, 1)
+        settings.integer_at_least("inr.width", self.width, 1)
+        settings.positive("inr.omega0", self.omega0)
+        settings.positive("inr.hidden_omega0", self.hidden_omega0)
+        settings.integer_at_least("num_classes", self.num_classes, 2)
+        settings.one_of("inr.dtype", self.dtype, ("float32", "bfloat16"))
 
 
 def _uniform(bound: float) -> Callable:

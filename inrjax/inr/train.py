@@ -26,6 +26,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from inrjax import settings
 from inrjax.inr.data import FitData
 from inrjax.inr import motion as motion_lib
 from inrjax.inr.losses import masked_loss
@@ -84,6 +85,19 @@ class TrainConfig:
     adam_eps: float = 1e-8
     keep: Literal["last", "best", "ema"] = "last"
     ema_decay: float = 0.999
+
+    def __post_init__(self) -> None:
+        # Refused when the config is built, before any work: e.g. steps_per_chunk=0 would divide
+        # by zero, batch_size=0 or lr=0 would "train" on nothing and exit 0.
+        settings.one_of("train.batch", self.batch, ("slice", "pixels"))
+        for key in ("batch_size", "epochs", "steps", "steps_per_chunk", "checkpoint_every"):
+            settings.integer_at_least(f"train.{key}", getattr(self, key), 1)
+        settings.positive("train.lr", self.lr)
+        settings.positive("train.adam_eps", self.adam_eps)
+        for key in ("lr_final_factor", "semantic_lambda", "slab_mm", "grad_clip_norm"):
+            settings.at_least(f"train.{key}", getattr(self, key), 0.0)
+        settings.one_of("train.keep", self.keep, ("last", "best", "ema"))
+        settings.open_interval("train.ema_decay", self.ema_decay, 0.0, 1.0)
 
 
 @flax.struct.dataclass
@@ -186,6 +200,22 @@ def off_plane(T: jnp.ndarray, world: jnp.ndarray, key: jax.Array, slab_mm: float
     return world + n * e
 
 
+def keep_if_best(state: FitState, loss: jnp.ndarray, active_steps: jnp.ndarray,
+                 first_comparable_step: int) -> FitState:
+    """``keep="best"``: take ``state.params`` if ``loss`` (the mean over the epoch or chunk just
+    ended, ``active_steps`` of them) beats the kept one.
+
+    Pure and elementwise in the fit, so ``jax.vmap`` over a cohort decides per volunteer. Taken
+    only if strictly lower (a tie keeps the earlier epoch; a NaN loss is never taken), if the
+    epoch had an active step, and if ``state.step > first_comparable_step`` (the motion
+    schedule's warm-up and registration phases are over).
+    """
+    better = (active_steps > 0) & (state.step > first_comparable_step) & (loss < state.kept_loss)
+    kept = jax.tree.map(lambda k, p: jnp.where(better, p, k), state.kept_params, state.params)
+    return state.replace(kept_params=kept, kept_loss=jnp.where(better, loss, state.kept_loss),
+                         kept_step=jnp.where(better, state.step, state.kept_step))
+
+
 def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int],
              pixels_per_slice: int | None = None, motion: motion_lib.MotionConfig | None = None) -> Fit:
     """Build the pure functions of one fit.
@@ -252,14 +282,6 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             kept_params=jax.tree.map(jnp.copy, params), kept_loss=jnp.asarray(jnp.inf, jnp.float32),
             kept_step=jnp.asarray(0, jnp.int32),
         )
-
-    def keep_if_best(state: FitState, loss: jnp.ndarray, active_steps: jnp.ndarray) -> FitState:
-        """``keep="best"``: take ``state.params`` if ``loss`` (the mean over the epoch or chunk just
-        ended, ``active_steps`` of them) beats the kept one."""
-        better = (active_steps > 0) & (state.step > first_comparable_step) & (loss < state.kept_loss)
-        kept = jax.tree.map(lambda k, p: jnp.where(better, p, k), state.kept_params, state.params)
-        return state.replace(kept_params=kept, kept_loss=jnp.where(better, loss, state.kept_loss),
-                             kept_step=jnp.where(better, state.step, state.kept_step))
 
     def mean_active(m: dict) -> tuple[jnp.ndarray, jnp.ndarray]:
         """``(mean loss over the active steps, number of active steps)`` of stacked step metrics."""
@@ -399,7 +421,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
 
                 s, m = jax.lax.scan(slot, s, jnp.arange(num_slots))
                 if train_cfg.keep == "best":
-                    s = keep_if_best(s, *mean_active(m))
+                    s = keep_if_best(s, *mean_active(m), first_comparable_step)
                 return s, m
 
             state, m = jax.lax.scan(epoch, state, None, length=steps_per_chunk // num_slots)
@@ -407,7 +429,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         else:
             state, m = jax.lax.scan(lambda s, _: pixel_step(s, data, hyper), state, None, length=steps_per_chunk)
             if train_cfg.keep == "best":
-                state = keep_if_best(state, *mean_active(m))
+                state = keep_if_best(state, *mean_active(m), first_comparable_step)
         n = jnp.maximum(m["active"].sum(), 1.0)
         out = {k: (v * m["active"]).sum() / n for k, v in m.items() if k != "active"}
         if train_cfg.keep == "last":
