@@ -37,6 +37,10 @@ def reconstruct(
     ``image_frame``/``reference_frame`` default to the config's ``ImageCoordinateFrame``/
     ``ReferenceCoordinateFrame`` attributes, else ``Image``/``Reference`` (PLUS's
     ``--image-to-reference-transform=ImageToReference``).
+
+    Raises:
+      SweepError: unreadable files, no transform chain, or (:class:`plus.NoValidFramesError`)
+        no frame with a valid ImageToReference and ``ImageStatus`` OK.
     """
     cfg = plus.read_plus_config(config)
     seq = plus.read_sequence(sequence)
@@ -47,6 +51,7 @@ def reconstruct(
     ref = reference_frame or attrs.get("ReferenceCoordinateFrame", "Reference")
     W_T_I, ok = plus.transform_chain(seq, img, ref, cfg)
     valid = ok & seq.image_ok
+    plus.require_valid_frames(seq, valid, img, ref, cfg, timestamps=False)
     opts = CompoundingOptions.from_plus(attrs, cfg.hole_filling)
     opts = dataclasses.replace(opts, extent_rule=extent_rule)
     return compound(seq.frames, W_T_I, valid, opts)
@@ -65,6 +70,23 @@ def write_volume(result: CompoundedVolume, path: str | os.PathLike, *, compress:
     return path
 
 
+def output_problem(path: str | os.PathLike) -> str | None:
+    """Why ``path`` cannot be written, or None: it is a directory, its nearest existing
+    ancestor is not a directory, or that folder is not writable (missing folders below it
+    are created by the writer)."""
+    p = Path(path).absolute()
+    if p.is_dir():
+        return f"{path} is a directory"
+    anc = p.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        return f"{path}: {anc} is a file, not a directory"
+    if not os.access(anc, os.W_OK | os.X_OK):
+        return f"{path}: folder {anc} is not writable"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m inrjax.compound", description=__doc__.splitlines()[0])
     ap.add_argument("--sequence", required=True, help="PLUS sequence file (.igs.mha, .seq.mha, .seq.nrrd)")
@@ -74,11 +96,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--reference-frame", default=None, help="reference frame (default: config or Reference)")
     ap.add_argument(
         "--extent-rule", choices=("legacy", "current"), default="legacy",
-        help="automatic grid sizing: 'legacy' = the PLUS build of the reference volumes, 'current' = PlusLib source",
+        help="automatic grid sizing: 'legacy' = the PLUS build of the reference volumes, "
+        "'current' = IGSIO source (origin on the spacing lattice, ceil)",
     )
     ap.add_argument("--compress", action="store_true", help="compress the output volume")
     ap.add_argument("--accumulation", default=None, help="also write the accumulation buffer here")
     args = ap.parse_args(argv)
+    for flag, path in (("--out", args.out), ("--accumulation", args.accumulation)):
+        problem = output_problem(path) if path else None
+        if problem:  # checked before the (slow) reconstruction
+            print(f"error: {flag} {problem}", file=sys.stderr)
+            return 2
     try:
         res = reconstruct(
             args.sequence, args.config, image_frame=args.image_frame,
@@ -87,9 +115,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (plus.SweepError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    write_volume(res, args.out, compress=args.compress)
+    outputs = [(args.out, res, args.compress)]
     if args.accumulation:
-        write_volume(CompoundedVolume(res.accumulation, res.accumulation, res.grid), args.accumulation)
+        outputs.append((args.accumulation, CompoundedVolume(res.accumulation, res.accumulation, res.grid), False))
+    for path, vol, compress in outputs:
+        try:
+            write_volume(vol, path, compress=compress)
+        except (OSError, RuntimeError) as e:  # RuntimeError: SimpleITK (e.g. unknown extension)
+            reason = e.strerror if isinstance(e, OSError) and e.strerror else None
+            reason = reason or (str(e).strip().splitlines() or [repr(e)])[-1]
+            print(f"error: cannot write {path}: {reason}", file=sys.stderr)
+            return 2
     nx, ny, nz = res.grid.shape
     print(f"wrote {args.out}: {nx}x{ny}x{nz} voxels, spacing {res.grid.spacing} mm, origin {res.grid.origin} mm")
     return 0

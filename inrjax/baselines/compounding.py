@@ -5,9 +5,8 @@ Reimplements PLUS's ``vtkPlusPasteSliceIntoVolume`` (optimised path) and
 (regression volumes in ``shared/data/plus``). Semantics copied from PLUS:
 
 - Grid: voxel index ``(i, j, k)`` is centred at ``origin + (i, j, k) * spacing`` (VTK/ITK
-  convention). The automatic grid takes the bounding box of the clipped image corners
-  (pixel centres ``(x0, y0)``..``(x1, y1)``) of every valid frame: ``origin`` = box minimum,
-  ``dims = ceil(size / spacing) + 1``.
+  convention). The automatic grid is PLUS's, from the bounding box of the clipped image
+  corners of every valid frame (:mod:`inrjax.baselines.plus_extent`).
 - Pixel -> voxel index: ``M = inv(T(origin) S(spacing)) @ ImageToReference`` (image spacing 1).
   With ``Optimization=FULL`` PLUS evaluates it in 18.14 fixed point: every matrix element
   is rounded to a multiple of 2^-14 and ``M @ (x, y, 0, 1)`` is then exact integer maths.
@@ -36,6 +35,8 @@ import math
 from typing import Any, Literal, Sequence
 
 import numpy as np
+
+from inrjax.baselines.plus_extent import plus_output_grid
 
 Interpolation = Literal["NEAREST_NEIGHBOR", "LINEAR"]
 CompoundingMode = Literal["MEAN", "MAXIMUM", "LATEST"]
@@ -252,11 +253,12 @@ def auto_grid(
 ) -> Grid:
     """The output grid PLUS would use (``OutputOrigin``/``OutputExtent`` if set, else fitted).
 
-    Fitted: ``origin`` = minimum over valid frames of the clipped image corners in world mm;
-    ``dims = f(size / spacing) + 1``. ``extent_rule="legacy"`` reproduces the PLUS build that
-    made the reference volumes in ``shared/data/plus`` (f = truncation, last corner row =
-    ``ClipRectangleOrigin + ClipRectangleSize``; grid checked against them);
-    ``"current"`` follows today's PlusLib source (f = ceil, corners clamped to the image).
+    Fitted by :func:`inrjax.baselines.plus_extent.plus_output_grid` (PLUS's
+    ``SetOutputExtentFromFrameList``): bounding box of the clipped image corners of the valid
+    frames; the fan mask does not enter. ``extent_rule="legacy"``: origin = box minimum,
+    ``dims = trunc(size / spacing) + 1`` (the build of the reference volumes in
+    ``shared/data/plus``, grid checked against them); ``"current"``: origin floored to a
+    multiple of the spacing, ``dims = ceil((max - origin) / spacing) + 1``.
 
     Args:
       W_T_I: ``[N, 4, 4]`` image pixel -> world mm. valid: ``[N]`` bool.
@@ -268,26 +270,10 @@ def auto_grid(
         # A nonzero extent start shifts voxel 0; store the grid from its first voxel.
         origin = tuple(o + e[2 * a] * s for a, (o, s) in enumerate(zip(opts.output_origin, spacing)))
         return Grid(origin, spacing, tuple(e[2 * a + 1] - e[2 * a] + 1 for a in range(3)))
-    h, w = image_shape
-    min_x, max_x, min_y, max_y = 0.0, float(w - 1), 0.0, float(h - 1)
-    clip = opts.clip_rectangle_size[0] > 0 and opts.clip_rectangle_size[1] > 0
-    if clip:
-        (cx, cy), (sw, sh) = opts.clip_rectangle_origin, opts.clip_rectangle_size
-        min_x, max_x = max(min_x, cx), min(max_x, cx + sw)
-        min_y, max_y = max(min_y, cy), min(max_y, cy + sh)
-        if opts.extent_rule == "legacy":
-            max_y = float(cy + sh)  # the reference build's last corner row is clip origin + size
-    corners = np.array([[min_x, min_y, 0, 1], [min_x, max_y, 0, 1], [max_x, min_y, 0, 1], [max_x, max_y, 0, 1]])
-    T = np.asarray(W_T_I, np.float64)[np.asarray(valid, bool)]
-    if T.shape[0] == 0:
-        raise ValueError("auto_grid: no valid frame to fit the output extent to")
-    pts = np.einsum("nij,cj->nci", T, corners)[..., :3].reshape(-1, 3)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    if opts.extent_rule == "legacy":
-        dims = tuple(int((hi[a] - lo[a]) / spacing[a]) + 1 for a in range(3))  # C int(): truncation
-    else:
-        dims = tuple(int(math.ceil((hi[a] - lo[a]) / spacing[a])) + 1 for a in range(3))
-    return Grid(tuple(float(v) for v in lo), spacing, dims)
+    origin, dims = plus_output_grid(
+        W_T_I, valid, image_shape, spacing, opts.clip_rectangle_origin, opts.clip_rectangle_size, opts.extent_rule
+    )
+    return Grid(origin, spacing, dims)
 
 
 # ----------------------------------------------------------------------------- masks

@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 
 from inrjax.io.atomic import atomic_path
-from inrjax.types import RIGID_TOL, ProbeGeometry, Sweep, SweepError
+from inrjax.types import RIGID_TOL, UINT8_SCALE, ProbeGeometry, Sweep, SweepError
 
-INTENSITY_SCALE = 255.0  # uint8 grey level -> [0, 1]
+INTENSITY_SCALE = UINT8_SCALE  # uint8 grey level -> [0, 1]
 _FRAME_KEY = re.compile(r"^Seq_Frame(\d+)_(.+)$")
 # PLUS splits "<From>To<To>" at the first "To" that is followed by an upper-case letter.
 _TRANSFORM_NAME = re.compile(r"^([A-Z0-9][A-Za-z0-9]*?)To([A-Z][A-Za-z0-9]*)$")
@@ -353,6 +353,26 @@ def transform_chain(
       SweepError: no chain of transforms joins ``src`` to ``dst``.
     """
     n = seq.num_frames
+    edges, steps = _chain_steps(seq, src, dst, config)
+    T = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    ok = np.ones(n, bool)
+    for key, fwd in steps:
+        mats, valid = edges[key]
+        safe = np.where(np.isfinite(mats).all(axis=(1, 2))[:, None, None], mats, np.eye(4))
+        if not fwd:
+            with np.errstate(all="ignore"):
+                det = np.linalg.det(safe)
+            safe = np.where((np.abs(det) > 1e-12)[:, None, None], safe, np.eye(4))  # singular -> marked invalid below
+            valid = valid & (np.abs(det) > 1e-12)
+            safe = np.linalg.inv(safe)
+        T = safe @ T
+        ok &= valid
+    return T, ok
+
+
+def _chain_steps(seq: PlusSequence, src: str, dst: str, config: PlusConfig | None):
+    """Edges ``(A, B) -> (mats [N, 4, 4], ok [N])`` and the path ``[((A, B), forward), ...]`` src -> dst."""
+    n = seq.num_frames
     edges: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}
     if config is not None:
         for (a, b), m in config.coordinate_definitions.items():
@@ -383,20 +403,36 @@ def transform_chain(
         parent, key, fwd = prev[node]
         steps.append((key, fwd))
         node = parent
-    T = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    ok = np.ones(n, bool)
-    for key, fwd in reversed(steps):
-        mats, valid = edges[key]
-        safe = np.where(np.isfinite(mats).all(axis=(1, 2))[:, None, None], mats, np.eye(4))
-        if not fwd:
-            with np.errstate(all="ignore"):
-                det = np.linalg.det(safe)
-            safe = np.where((np.abs(det) > 1e-12)[:, None, None], safe, np.eye(4))  # singular -> marked invalid below
-            valid = valid & (np.abs(det) > 1e-12)
-            safe = np.linalg.inv(safe)
-        T = safe @ T
-        ok &= valid
-    return T, ok
+    return edges, steps[::-1]
+
+
+class NoValidFramesError(SweepError):
+    """Every frame of a PLUS sequence is unusable; the message names the file and the statuses."""
+
+
+def require_valid_frames(
+    seq: PlusSequence, valid: np.ndarray, src: str, dst: str, config: PlusConfig | None = None,
+    *, timestamps: bool = True,
+) -> None:
+    """Raise :class:`NoValidFramesError` if ``valid [N]`` has no True frame, saying why: per
+    transform on the ``src`` -> ``dst`` chain its non-OK statuses (or missing/singular matrix)
+    and frame counts, then non-OK ``ImageStatus`` and (``timestamps``) missing ``Timestamp`` counts."""
+    if np.any(valid):
+        return
+    n = seq.num_frames
+    _, steps = _chain_steps(seq, src, dst, config)
+    counts: dict[str, int] = {}
+    for name in (f"{a}To{b}" for (a, b), _ in steps if f"{a}To{b}" in seq.transforms):  # config edges are OK
+        for f, ok in zip(seq.frame_fields, seq.transform_ok[name]):
+            st = f.get(name + "TransformStatus", "OK").strip()
+            key = f"{name}TransformStatus = {st}" if st.upper() != "OK" else f"{name}Transform missing or not finite"
+            counts[key] = counts.get(key, 0) + (not ok)
+    for f, ok in zip(seq.frame_fields, seq.image_ok):
+        key = f"ImageStatus = {f.get('ImageStatus', '').strip()}"
+        counts[key] = counts.get(key, 0) + (not ok)
+    counts["Timestamp missing"] = int((~np.isfinite(seq.timestamps)).sum()) if timestamps else 0
+    why = [f"{k} in {c} of {n} frames" for k, c in counts.items() if c] or [f"{src}To{dst} is singular in every frame"]
+    raise NoValidFramesError(f"{seq.path}: no valid frame, all {n} are INVALID ({src} -> {dst}): " + "; ".join(why))
 
 
 def linear_geometry(P_T_I: np.ndarray, image_shape: tuple[int, int]) -> ProbeGeometry:
@@ -430,17 +466,19 @@ def sweep_from_sequence(
     a calibration constant). ``valid`` is False where a transform on the chain is INVALID
     or missing, or ``ImageStatus`` is not OK; such frames keep their pose only if it is
     rigid, else get ``W_T_I = P_T_I`` (identity probe pose) so the sweep still validates.
+    A sequence with no valid frame raises :class:`NoValidFramesError`.
     Labels are zeros: call ``validate(require_labels=False)``. ``geometry`` defaults to
     :func:`linear_geometry` of ``P_T_I``.
     """
     n = seq.num_frames
     W_T_I, ok = transform_chain(seq, image_frame, reference_frame, config)
+    valid = ok & seq.image_ok & np.isfinite(seq.timestamps)
+    require_valid_frames(seq, valid, image_frame, reference_frame, config)
     P_T_I_all, ok_p = transform_chain(seq, image_frame, probe_frame, config)
     first = int(np.flatnonzero(ok_p)[0]) if ok_p.any() else 0
     P_T_I = np.array(P_T_I_all[first])
     if abs(np.linalg.det(P_T_I[:3, :3])) < 1e-12:
         raise SweepError(f"{seq.path}: {image_frame}To{probe_frame} calibration is singular")
-    valid = ok & seq.image_ok & np.isfinite(seq.timestamps)
     rigid = _is_rigid(W_T_I @ np.linalg.inv(P_T_I))
     W_T_I = np.where((valid | rigid)[:, None, None], W_T_I, P_T_I)
     bad = valid & ~rigid

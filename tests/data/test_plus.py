@@ -202,3 +202,49 @@ def test_truncated_and_corrupt_files_raise_clear_errors(tmp_path):
     _write_mha(odd, frames, fields)
     with pytest.raises(SweepError, match="frame 1 field ProbeToReferenceTransform"):
         plus.read_sequence(odd)
+
+
+def _written_sweep(tmp_path: Path, valid: bool, n: int = 3) -> Path:
+    """A sequence written by ``plus.write_sequence``: 4 x 5 frames, probe 1 mm apart in z."""
+    from inrjax.types import Sweep
+
+    P = np.diag([0.5, 0.5, 1.0, 1.0])
+    W = np.stack([np.eye(4)] * n)
+    W[:, 2, 3] = np.arange(n)
+    sweep = Sweep(
+        frames=np.full((n, 4, 5), 0.5, np.float32), labels=np.zeros((n, 4, 5), np.int32), W_T_I=W @ P, P_T_I=P,
+        timestamps=10.0 + 0.1 * np.arange(n), valid=np.full(n, valid), geometry=plus.linear_geometry(P, (4, 5)),
+    )
+    return plus.write_sequence(sweep, tmp_path / f"{'ok' if valid else 'bad'}.igs.mha")
+
+
+def test_all_frames_invalid_transform_is_refused(tmp_path):
+    f = _written_sweep(tmp_path, valid=False)
+    assert plus.read_sequence(f).transform_ok["ImageToReference"].tolist() == [False] * 3
+    with pytest.raises(plus.NoValidFramesError) as e:
+        plus.read_plus_sweep(f)
+    msg = str(e.value)
+    assert str(f) in msg and "all 3 are INVALID" in msg
+    assert "ImageToReferenceTransformStatus = INVALID in 3 of 3 frames" in msg
+    assert isinstance(e.value, SweepError)
+
+
+def test_all_frames_image_status_invalid_is_refused(tmp_path):
+    f = _written_sweep(tmp_path, valid=True)
+    blob = f.read_bytes()
+    end = blob.index(b"ElementDataFile = LOCAL\n")
+    f.write_bytes(blob[:end].replace(b"_ImageStatus = OK", b"_ImageStatus = INVALID") + blob[end:])
+    assert plus.read_sequence(f).image_ok.tolist() == [False] * 3
+    with pytest.raises(plus.NoValidFramesError, match=r"ok\.igs\.mha.*ImageStatus = INVALID in 3 of 3 frames"):
+        plus.read_plus_sweep(f)
+    fields = _tiny_fields(2, status={0: "INVALID"})  # frame 0: transform INVALID, frame 1: image not OK
+    fields[1]["ImageStatus"] = "CORRUPTED"
+    mixed = tmp_path / "mixed.igs.mha"
+    _write_mha(mixed, np.zeros((2, 3, 4), np.uint8), fields)
+    with pytest.raises(plus.NoValidFramesError) as e:
+        plus.read_plus_sweep(mixed)
+    assert "ProbeToReferenceTransformStatus = INVALID in 1 of 2 frames" in str(e.value)
+    assert "ImageStatus = CORRUPTED in 1 of 2 frames" in str(e.value)
+    fields[1]["ImageStatus"] = "OK"  # one usable frame: accepted
+    _write_mha(mixed, np.zeros((2, 3, 4), np.uint8), fields)
+    assert plus.read_plus_sweep(mixed).valid.tolist() == [False, True]
