@@ -18,10 +18,11 @@ import numpy as np
 
 from inrjax.data import calibration
 from inrjax.data.synthetic import TubePhantom, default_geometry, tube_sweep
+from inrjax.grid import Grid
 from inrjax.inr.data import bounding_box_mm, make_fit_data
 from inrjax.io.results import git_sha
 from inrjax.sampling.coverage import coverage_mask
-from inrjax.sampling.grid import Grid, make_evaluator
+from inrjax.sampling.grid import make_evaluator
 
 RADIUS_MM = 10.0  # the default job's tube (configs/data/synthetic.yaml)
 

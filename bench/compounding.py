@@ -92,7 +92,7 @@ def main() -> None:
     import jax
 
     from inrjax.baselines.compounding import auto_grid, compound
-    from inrjax.baselines.compounding_jax import compound_jax
+    from inrjax.baselines.compounding.paste_jax import compound_jax
 
     frames, T, valid, opts = load_sweep(max(args.frames, args.numpy_frames))
     dev = jax.devices()[0]

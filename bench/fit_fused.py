@@ -36,7 +36,7 @@ import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
 
 import common  # noqa: E402
-from inrjax.inr.fused_siren import make_fused_apply  # noqa: E402
+from inrjax.inr.fused_apply import make_fused_apply  # noqa: E402
 from inrjax.inr.losses import masked_loss  # noqa: E402
 from inrjax.inr.siren import ModelConfig, flops_per_point, make_field  # noqa: E402
 

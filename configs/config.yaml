@@ -36,5 +36,3 @@ sim:
   start_offset_mm: 55.0
   servo:
     step_mm: 0.15
-breathing:
-  half_window_s: 0.4

@@ -22,9 +22,9 @@ def sweeps(volunteers: list[str], seeds: list[int]):
     """``(name, sweep, truth)`` of each volunteer preset and random seed, free breathing."""
     from hydra import compose, initialize_config_dir
 
-    from inrjax import pipeline
+    from inrjax.app import run as run_lib
     from inrjax.__main__ import CONFIG_DIR
-    from inrjax.config import register, to_typed
+    from inrjax.app.config import register, to_typed
 
     register()
     runs = [(v, [f"volunteer={v}"]) for v in volunteers] + [
@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19")
     a = ap.parse_args(argv)
     from inrjax.breathing.along_vessel import estimate_along_vessel
-    from inrjax.breathing.phase import breathing_state_mm
+    from inrjax.breathing.state import breathing_state_mm
 
     vols = [v for v in a.volunteers.split(",") if v]
     seeds = [int(s) for s in a.seeds.split(",") if s]

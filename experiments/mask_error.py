@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from inrjax.config import to_typed
+from inrjax.app.config import to_typed
 from inrjax.pipeline import rollout_inputs
 
 

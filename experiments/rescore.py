@@ -20,10 +20,10 @@ import numpy as np
 import yaml
 
 from experiments.results import find_runs
-from inrjax.config import as_dict, to_typed
+from inrjax.app.config import as_dict, to_typed
+from inrjax.grid import Grid
 from inrjax.io.results import write_json
 from inrjax.pipeline import score_methods, truth_max_diameter
-from inrjax.sampling.grid import Grid
 from inrjax.types import Mesh
 
 
@@ -39,7 +39,7 @@ def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
     A key may be one the run's config predates, if today's schema has it. Only the keys in
     ``RESCORABLE`` are accepted: the saved fields cannot show any other change.
     """
-    from inrjax.config import Config
+    from inrjax.app.config import Config
 
     schema = as_dict(Config())
     for o in overrides:

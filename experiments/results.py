@@ -38,7 +38,9 @@ class Run:
     def filter(self) -> str:
         """The breathing mode; ``motion_oracle`` for the motion model with the true ``w``."""
         b = self.config["breathing"]
-        return "motion_oracle" if b["mode"] == "motion" and b.get("motion_w_from_truth") else str(b["mode"])
+        # the oracle flag: motion.w_from_truth (before 2026-12-23: breathing.motion_w_from_truth)
+        oracle = (self.config.get("motion") or {}).get("w_from_truth") or b.get("motion_w_from_truth")
+        return "motion_oracle" if b["mode"] == "motion" and oracle else str(b["mode"])
 
     def method(self, name: str) -> dict[str, Any]:
         return self.metrics.get("methods", {}).get(name, {})

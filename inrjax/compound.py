@@ -3,7 +3,7 @@
     python -m inrjax.compound --sequence SEQ.igs.mha --config PLUS_CONFIG.xml --out VOLUME.mha
 
 Reads ``ImageToProbe`` and the ``VolumeReconstruction`` element from the config, builds
-``ImageToReference`` per frame, compounds with :func:`inrjax.baselines.compounding.compound`
+``ImageToReference`` per frame, compounds with :func:`inrjax.baselines.compounding.paste.compound`
 and writes an MHA / NIfTI (by extension, SimpleITK) with PLUS's origin, spacing and extent,
 atomically. Grey levels stay uint8, 0 = never hit.
 """
@@ -22,6 +22,7 @@ import numpy as np
 from inrjax.baselines.compounding import CompoundedVolume, CompoundingOptions, compound
 from inrjax.data import plus
 from inrjax.io.atomic import atomic_path
+from inrjax.types import SweepError
 
 
 def reconstruct(
@@ -46,7 +47,7 @@ def reconstruct(
     seq = plus.read_sequence(sequence)
     attrs = cfg.volume_reconstruction
     if not attrs:
-        raise plus.SweepError(f"{cfg.path}: no VolumeReconstruction element")
+        raise SweepError(f"{cfg.path}: no VolumeReconstruction element")
     img = image_frame or attrs.get("ImageCoordinateFrame", "Image")
     ref = reference_frame or attrs.get("ReferenceCoordinateFrame", "Reference")
     W_T_I, ok = plus.transform_chain(seq, img, ref, cfg)
@@ -63,8 +64,8 @@ def write_volume(result: CompoundedVolume, path: str | os.PathLike, *, compress:
 
     path = Path(path)
     img = sitk.GetImageFromArray(np.ascontiguousarray(result.volume))
-    img.SetOrigin(tuple(float(v) for v in result.grid.origin))
-    img.SetSpacing(tuple(float(v) for v in result.grid.spacing))
+    img.SetOrigin(tuple(float(v) for v in result.grid.origin_mm))
+    img.SetSpacing(tuple(float(v) for v in result.grid.spacing_mm))
     with atomic_path(path) as tmp:
         sitk.WriteImage(img, str(tmp), compress)
     return path
@@ -112,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.sequence, args.config, image_frame=args.image_frame,
             reference_frame=args.reference_frame, extent_rule=args.extent_rule,
         )
-    except (plus.SweepError, ValueError) as e:
+    except (SweepError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     outputs = [(args.out, res, args.compress)]
@@ -127,7 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"error: cannot write {path}: {reason}", file=sys.stderr)
             return 2
     nx, ny, nz = res.grid.shape
-    print(f"wrote {args.out}: {nx}x{ny}x{nz} voxels, spacing {res.grid.spacing} mm, origin {res.grid.origin} mm")
+    print(f"wrote {args.out}: {nx}x{ny}x{nz} voxels, spacing {res.grid.spacing_mm} mm, origin {res.grid.origin_mm} mm")
     return 0
 
 

@@ -156,6 +156,25 @@ class Sweep:
 
 
 @dataclasses.dataclass
+class Truth:
+    """What the simulator knows and a real sweep does not (fields None where unknown).
+
+    Attributes:
+      radius_mm: the analytic tube's radius, mm.
+      phantom: the simulated volunteer (or tube) the sweep was made of.
+      sdf: callable, world points ``[..., 3]`` mm -> signed distance to the aorta wall, mm.
+      max_diameter_mm: the aneurysm's true maximum diameter, mm.
+      motion_w: ``[3]`` anatomy displacement per mm of skin breathing displacement, world frame.
+    """
+
+    radius_mm: float | None = None
+    phantom: Any = None
+    sdf: Any = None
+    max_diameter_mm: float | None = None
+    motion_w: Any = None
+
+
+@dataclasses.dataclass
 class Cohort:
     """Several sweeps padded to one shape, for vmapped fits.
 

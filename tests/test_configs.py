@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from inrjax import config as config_lib
+from inrjax.app import config as config_lib
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 config_lib.register()
@@ -30,9 +30,9 @@ def test_every_config_composes(group, option):
         overrides.append("data.path=x.npz")
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)
-        if group in config_lib.TYPED_GROUPS:
-            typed = config_lib.to_typed(cfg)
-            assert typed is not None
+        typed = config_lib.to_typed(cfg)  # every option types (unknown keys, bad values refused)
+    if group in config_lib.GROUPS:
+        assert isinstance(getattr(typed, group), config_lib.GROUPS[group])
 
 
 def test_default_config_is_typed():

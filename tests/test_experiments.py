@@ -19,8 +19,8 @@ from hydra import compose, initialize_config_dir
 
 from experiments import tables
 from experiments.results import find_runs
-from inrjax import config as config_lib
-from inrjax import pipeline
+from inrjax.app import config as config_lib
+from inrjax.app import run as run_lib
 
 # One xdist worker takes this whole file (``--dist loadgroup``), so the tiny table1 multirun
 # below is built once, not once per worker.
@@ -121,7 +121,7 @@ def run_first_grid_point(experiment: str, cache: Path, out: Path) -> None:
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
     assert cfg.experiment == experiment
-    m = pipeline.run(cfg, out)
+    m = run_lib.run(cfg, out)
     assert m["train_frames"] > 0 and "inr" in m["methods"]
     if cfg.seeds > 1:  # seeds vmapped in one job: the INR's numbers are a mean with a spread
         assert len(m["inr_seeds"]) == cfg.seeds and m["methods"]["inr"]["seeds"] == cfg.seeds
@@ -199,9 +199,10 @@ def _fake_run(root: Path, vol: str, mode: str, assd: float, diam_err: float, rou
            "diameter_error_mm": diam_err, "volume_change": -0.05}
     extra = {"motion_w": [0.0, -0.1, 0.55], "motion_w_true": [0.0, -0.8, 0.6]} if mode.startswith("motion") else {}
     (d / "metrics.json").write_text(json.dumps({"train_frames": 400, "methods": {"inr": inr}, **extra}))
-    breathing = {"mode": "motion", "motion_w_from_truth": True} if mode == "motion_oracle" else {"mode": mode}
+    breathing = {"mode": "motion" if mode.startswith("motion") else mode}
+    motion = {"w_from_truth": mode == "motion_oracle"}
     (d / "config.json").write_text(json.dumps({"volunteer": {"name": vol, "breathing": {"mode": "free"}},
-                                               "data": {"kind": "sim"}, "breathing": breathing}))
+                                               "data": {"kind": "sim"}, "breathing": breathing, "motion": motion}))
 
 
 def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):

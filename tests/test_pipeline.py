@@ -9,8 +9,9 @@ import pytest
 import SimpleITK as sitk
 from hydra import compose, initialize_config_dir
 
-from inrjax import config as config_lib
-from inrjax import pipeline
+from inrjax.app import config as config_lib
+from inrjax.app import run as run_lib
+from inrjax.baselines.labels import BaselineConfig, compounded_probability, compounding_factors
 from inrjax.data.synthetic import TubePhantom
 
 from test_configs import CONFIGS
@@ -20,7 +21,7 @@ def test_default_job_recovers_tube(tmp_path):
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=[
             "progress=false", "data=synthetic", "breathing=none"]))
-    metrics = pipeline.run(cfg, tmp_path)
+    metrics = run_lib.run(cfg, tmp_path)
     # Issue 2, item 9: radius within 0.5 mm from the label field, PSNR >= 25 dB on held-out slices.
     assert metrics["radius_error_mm"] < 0.5, metrics
     assert metrics["holdout_psnr_db"] >= 25.0, metrics
@@ -37,7 +38,7 @@ def test_default_job_recovers_tube(tmp_path):
 
 
 def test_label_head_check_flags_a_fit_stuck_at_the_class_prior():
-    from inrjax.pipeline import label_head_check
+    from inrjax.inr.diagnostics import label_head_check
 
     labels = np.zeros((4, 10, 10), np.int32)
     labels[:, 4:6, 4:9] = 1  # 10 % foreground
@@ -51,28 +52,25 @@ def test_label_head_check_flags_a_fit_stuck_at_the_class_prior():
 
 
 def test_compounding_factors_keep_the_grid_at_least_half_a_pixel():
-    assert pipeline.compounding_factors((1.0, 1.0, 1.0), 1.35) == (1, 1, 1)
-    assert pipeline.compounding_factors((0.5, 0.5, 0.5), 1.35) == (2, 2, 2)  # -> 1.0 mm
-    assert pipeline.compounding_factors((0.3, 0.6, 0.675), 1.35) == (3, 2, 1)  # 0.9, 1.2, 0.675 mm
+    assert compounding_factors((1.0, 1.0, 1.0), 1.35) == (1, 1, 1)
+    assert compounding_factors((0.5, 0.5, 0.5), 1.35) == (2, 2, 2)  # -> 1.0 mm
+    assert compounding_factors((0.3, 0.6, 0.675), 1.35) == (3, 2, 1)  # 0.9, 1.2, 0.675 mm
 
 
 def test_compounding_on_a_grid_finer_than_the_pixels_stays_whole():
     """Frames 3.2 mm apart with 1.75 mm pixels on a 0.4 mm grid: pasted straight into the grid,
     too few voxels are hit for hole filling to close the gaps and the tube falls apart; on the
     coarser multiple (0.8 mm), interpolated back, it matches the analytic tube."""
-    import dataclasses
-
     from inrjax.data.synthetic import tube_sweep
-    from inrjax.sampling.grid import Grid
+    from inrjax.grid import Grid
 
     sweep, tube = tube_sweep(num_frames=16, length_mm=48.0)
     grid = Grid.covering((-16.0, 10.0, -58.0), (16.0, 38.0, -32.0), 0.4)
     truth = tube.signed_distance(grid.voxel_centres(np.arange(grid.num_voxels)).reshape(grid.shape + (3,))) < 0
 
     def dice(coarsen: bool) -> tuple[float, float]:
-        cfg = config_lib.Config()
-        cfg = dataclasses.replace(cfg, baseline=dataclasses.replace(cfg.baseline, coarsen_to_pixels=coarsen))
-        prob = pipeline.compounded_probability(cfg, sweep, sweep.labels, np.ones(16, bool), grid)
+        cfg = BaselineConfig(coarsen_to_pixels=coarsen)
+        prob = compounded_probability(cfg, sweep, sweep.labels, np.ones(16, bool), grid)
         assert prob.shape == grid.shape
         pred = prob > 0.5
         return 2 * (pred & truth).sum() / (pred.sum() + truth.sum()), pred.sum() / truth.sum()
@@ -94,8 +92,8 @@ def test_finished_run_is_sampled_again_from_its_checkpoint_without_training(tmp_
         first = config_lib.to_typed(compose(config_name="config", overrides=base))
         again = config_lib.to_typed(compose(config_name="config", overrides=[
             *base, f"resume_from={tmp_path / 'a'}", "sampling.supersample=2"]))
-    a = pipeline.run(first, tmp_path / "a")
-    b = pipeline.run(again, tmp_path / "b")
+    a = run_lib.run(first, tmp_path / "a")
+    b = run_lib.run(again, tmp_path / "b")
     chunks = len(json.loads((tmp_path / "a" / "history.json").read_text()))
     assert "resumed_after_chunk" not in a
     assert b["resumed_after_chunk"] == chunks and b["resumed_from"] == str(tmp_path / "a" / "checkpoints")

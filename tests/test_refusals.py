@@ -1,7 +1,7 @@
 """Bad settings and unsafe runs are refused by name before any work, and nothing written is lost.
 
 Settings: each out-of-range value names its key, the value and the allowed range, when the config
-is built (so the CLI, ``pipeline.run`` and every tool that builds a config refuse it alike).
+is built (so the CLI, ``inrjax.app.run.run`` and every tool that builds a config refuse it alike).
 Runs: a folder holding a finished run is not overwritten, a ``resume_from`` with nothing to resume
 is refused, a data error writes nothing, a non-finite loss stops the fit naming the chunk, the
 head and the last finite checkpoint, and a collapsed label head ends the run non-zero.
@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from inrjax import config as config_lib
-from inrjax import pipeline
+from inrjax.app import config as config_lib
+from inrjax.app import run as run_lib
 from inrjax.__main__ import refuse_used_run_dir
 from inrjax.settings import SettingError
 from inrjax.types import SweepError
@@ -121,14 +121,14 @@ def test_run_refuses_a_finished_run_folder_and_a_resume_with_nothing_to_resume(t
     finished = tmp_path / "finished"
     finished.mkdir()
     (finished / "metrics.json").write_text('{"kept": true}')
-    with pytest.raises(pipeline.RunRefusedError, match="already holds a finished run"):
-        pipeline.run(cfg, finished)
+    with pytest.raises(run_lib.RunRefusedError, match="already holds a finished run"):
+        run_lib.run(cfg, finished)
     assert sorted(p.name for p in finished.iterdir()) == ["metrics.json"]
-    with pytest.raises(pipeline.RunRefusedError, match="no such run folder"):
-        pipeline.run(dataclasses.replace(cfg, resume_from=str(tmp_path / "missing")), tmp_path / "a")
+    with pytest.raises(run_lib.RunRefusedError, match="no such run folder"):
+        run_lib.run(dataclasses.replace(cfg, resume_from=str(tmp_path / "missing")), tmp_path / "a")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(pipeline.RunRefusedError, match="holds no checkpoints"):
-        pipeline.run(dataclasses.replace(cfg, resume_from=str(tmp_path / "empty")), tmp_path / "b")
+    with pytest.raises(run_lib.RunRefusedError, match="holds no checkpoints"):
+        run_lib.run(dataclasses.replace(cfg, resume_from=str(tmp_path / "empty")), tmp_path / "b")
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
     with pytest.raises(SettingError, match="needs checkpoint=true"):
         dataclasses.replace(cfg, resume_from=str(tmp_path / "empty"), checkpoint=False)
@@ -138,7 +138,7 @@ def test_a_data_error_in_a_started_run_folder_overwrites_nothing(tmp_path):
     (tmp_path / "config.json").write_text('{"the": "earlier run"}')
     cfg = _typed("progress=false", "data=npz", f"data.path={tmp_path / 'missing.npz'}")
     with pytest.raises(SweepError, match="no such sweep file"):
-        pipeline.run(cfg, tmp_path)
+        run_lib.run(cfg, tmp_path)
     assert (tmp_path / "config.json").read_text() == '{"the": "earlier run"}'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.json"]
 
@@ -178,10 +178,10 @@ def test_collapsed_label_head_writes_its_outputs_and_ends_non_zero(tmp_path):
     (a 10 mm tube in a 64 x 64 fan: H(p) under 0.5 nats), so ``label_collapsed`` is set."""
     cfg = _typed("progress=false", "data=synthetic", "breathing=none", "baseline=none", "train.steps=200",
                  "train.semantic_lambda=0", "data.num_frames=16", "sampling.spacing_mm=2")
-    with pytest.raises(pipeline.LabelCollapsedError, match="allow_label_collapse=true"):
-        pipeline.run(cfg, tmp_path / "refused")
+    with pytest.raises(run_lib.LabelCollapsedError, match="allow_label_collapse=true"):
+        run_lib.run(cfg, tmp_path / "refused")
     import json
 
     assert json.loads((tmp_path / "refused" / "metrics.json").read_text())["label_collapsed"] is True
-    metrics = pipeline.run(dataclasses.replace(cfg, allow_label_collapse=True), tmp_path / "allowed")
+    metrics = run_lib.run(dataclasses.replace(cfg, allow_label_collapse=True), tmp_path / "allowed")
     assert metrics["label_collapsed"] is True

@@ -1,3 +1,2 @@
 # Every valid frame trains the INR (no breathing compensation).
 mode: none
-stride: 1

@@ -4,5 +4,3 @@
 #      data.plus_config=../shared/data/plus/Config_VolumeReconstruction_SpinePhantom_NN_MEAN.xml
 kind: plus
 path: ???
-plus_config: null
-holdout_every: 4

@@ -1,3 +1,2 @@
-# Marching cubes of the label-probability volume at p = 0.5.
+# Marching cubes of the label probability at 0.5.
 method: cubes
-level: 0.5

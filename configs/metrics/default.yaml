@@ -1,3 +1,3 @@
-n_samples: 20000
-dice_spacing_mm: 1.0
-roughness_end_margin_mm: 2.0   # Laplacian roughness of the wall: vertices within 2 mm of the sweep's two ends (caps) left out
+# 20000 surface samples for ASSD/HD95, 1 mm Dice voxels, Laplacian roughness of the wall with the
+# 2 mm at the sweep's two ends (caps) left out: inrjax.metrics.scoring.MetricsConfig's defaults.
+{}

@@ -1,18 +1,11 @@
-# CPU preset: 1000 steps of 2048 random pixels over all training slices, cosine lr decay.
+# CPU preset: 1000 steps of 2048 random pixels over all training slices, cosine lr decay to 0.1 x.
+# Only what differs from inrjax.inr.train.TrainConfig's defaults is set here.
 # The default job (48 frames of 64 x 64) fits in about 20 s on 2 CPU cores.
 name: fast
-batch: pixels
 batch_size: 2048
 steps: 1000
-steps_per_chunk: 100
-lr: 1.0e-3
 lr_final_factor: 0.1
-semantic_lambda: 1.0
 # Each frame stands for a 2 mm slab: training points spread +-1 mm along the frame normal. Chosen on
 # the tuning volunteers r1-r3 (experiment=select_slab: mean INR ASSD 0.59 mm at 0 -> 0.44 at 2 mm).
 slab_mm: 2.0
 checkpoint_every: 2
-grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)
-adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (bench/NOTES.md session 14)
-keep: last  # the parameters the fit returns: last (the paper) | best (the lowest-loss epoch's) | ema (bench/NOTES.md session 15)
-ema_decay: 0.999  # keep=ema: the moving average's decay per step

@@ -1,15 +1,7 @@
-# The paper's schedule: batch = one slice (all its pixels), 1000 epochs, Adam, lr 1e-3.
+# The paper's schedule: batch = one slice (all its pixels), 1000 epochs, Adam, lr 1e-3, constant,
+# frames as planes. Only what differs from inrjax.inr.train.TrainConfig's defaults is set here.
 # About 100 h on a 2-core CPU for a 300 x 256 x 256 sweep; use the GPU.
 name: paper
 batch: slice
-epochs: 1000
 steps_per_chunk: 1000
-lr: 1.0e-3
-lr_final_factor: 1.0
-semantic_lambda: 1.0
-slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
 checkpoint_every: 10
-grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)
-adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (bench/NOTES.md session 14)
-keep: last  # the parameters the fit returns: last (the paper) | best (the lowest-loss epoch's) | ema (bench/NOTES.md session 15)
-ema_decay: 0.999  # keep=ema: the moving average's decay per step

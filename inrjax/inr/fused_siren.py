@@ -32,6 +32,8 @@ BlockSpecs), and the kernel loops over K in chunks of ``block_k`` (reading ``x[:
 more than a ``[block_k, F]`` slab of W has to sit in shared memory at once (a whole 256 x 256
 float32 W is 256 KiB, over the H100's 227 KiB per block). Triton wants every block dimension a
 power of two, so K, F, ``block_rows`` and ``block_k`` must be.
+
+The whole field with its hidden layers in this kernel: :func:`inrjax.inr.fused_apply.make_fused_apply`.
 """
 
 from __future__ import annotations
@@ -43,9 +45,6 @@ import warnings
 import jax
 import jax.numpy as jnp
 from jax.experimental import pallas as pl
-
-from inrjax.inr.encoding import positional_encoding
-from inrjax.inr.siren import ModelConfig
 
 
 def _triton_compiler_params(num_warps: int, num_stages: int):
@@ -147,11 +146,13 @@ def _call(kernel, t: _Tiling, rows: int, in_specs, outs, name: str):
     )
 
 
-def _pad_rows(a: jnp.ndarray, rows: int) -> jnp.ndarray:
+def pad_rows(a: jnp.ndarray, rows: int) -> jnp.ndarray:
+    """``a [n, ...]`` padded with zero rows to ``rows`` (returned as is when it has them)."""
     return a if a.shape[0] == rows else jnp.pad(a, ((0, rows - a.shape[0]), (0, 0)))
 
 
-def _padded(n: int, block_rows: int) -> int:
+def padded_rows(n: int, block_rows: int) -> int:
+    """``n`` rounded up to a multiple of ``block_rows``."""
     return -(-n // block_rows) * block_rows
 
 
@@ -159,11 +160,11 @@ def _forward(t: _Tiling, x, w, b):
     n, k = x.shape
     f = w.shape[1]
     dt = x.dtype
-    rows = _padded(n, t.block_rows)
+    rows = padded_rows(n, t.block_rows)
     kernel = functools.partial(_forward_kernel, omega0=t.omega0, block_k=t.block_k)
     call = _call(kernel, t, rows, [_rows(t.block_rows, k), _whole((k, f)), _whole((1, f))], [(dt, f)],
                  "sine_dense_forward")
-    (h,) = call(_pad_rows(x, rows), w.astype(dt), b.astype(dt).reshape(1, f))
+    (h,) = call(pad_rows(x, rows), w.astype(dt), b.astype(dt).reshape(1, f))
     return h[:n]
 
 
@@ -181,9 +182,9 @@ def _sine_dense_bwd(t: _Tiling, res, g):
     n, k = x.shape
     f = w.shape[1]
     dt = x.dtype
-    rows = _padded(n, t.block_rows)
+    rows = padded_rows(n, t.block_rows)
     # padded rows get g = 0, so their dz is 0 and they add nothing to dW or db
-    xp, gp = _pad_rows(x, rows), _pad_rows(g.astype(dt), rows)
+    xp, gp = pad_rows(x, rows), pad_rows(g.astype(dt), rows)
     wc = w.astype(dt)
     kernel = functools.partial(_backward_kernel, omega0=t.omega0, block_k=t.block_k)
     br = t.block_rows
@@ -234,38 +235,4 @@ def sine_dense(x: jnp.ndarray, w: jnp.ndarray, b: jnp.ndarray, omega0: float, *,
     return _sine_dense(t, x, w, b)
 
 
-def make_fused_apply(config: ModelConfig, *, block_rows: int = 128, block_k: int = 64, num_warps: int = 8,
-                     num_stages: int = 2, interpret: bool | None = None):
-    """``apply(params, points [B, 3]) -> (intensity [B], logits [B, M])``: ``make_field(config)[1]``
-    on the same params, batched, with the hidden layers (1 .. depth-1) in :func:`sine_dense`.
-
-    The encoding (per point, vmapped), the float32 first layer and the heads are jnp with the
-    Flax path's dtypes. The batch is padded once to a multiple of ``block_rows`` (zero points)
-    and the heads' outputs sliced back, so the hidden layers never pad or slice; padded points'
-    outputs are dropped, so they get zero cotangents and add nothing to any gradient.
-    """
-    c = config
-    dt = jnp.dtype(c.dtype)
-    tiling = dict(block_rows=block_rows, block_k=block_k, num_warps=num_warps, num_stages=num_stages,
-                  interpret=interpret)
-
-    def apply(params, points: jnp.ndarray):
-        b = points.shape[0]
-        pts = _pad_rows(points, _padded(b, block_rows))
-        h = jax.vmap(lambda p: positional_encoding(p, c.num_freqs, c.include_input))(pts)
-        first = params["SineLayer_0"]["Dense_0"]
-        h = jnp.sin(c.omega0 * (jnp.dot(h, first["kernel"]) + first["bias"]))  # float32, as Flax's layer 0
-        for i in range(1, c.depth):
-            layer = params[f"SineLayer_{i}"]["Dense_0"]
-            h = sine_dense(h.astype(dt), layer["kernel"], layer["bias"], c.hidden_omega0, **tiling)
-
-        def head(name):
-            p = params[name]
-            return (jnp.dot(h.astype(dt), p["kernel"].astype(dt)) + p["bias"].astype(dt)).astype(jnp.float32)[:b]
-
-        return head("intensity_head")[:, 0], head("label_head")
-
-    return apply
-
-
-__all__ = ["sine_dense", "make_fused_apply"]
+__all__ = ["pad_rows", "padded_rows", "sine_dense"]

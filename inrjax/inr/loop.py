@@ -1,4 +1,4 @@
-"""The host loop of a fit: compiled chunks, checkpoints, progress bar.
+"""The host loop of a fit: compiled chunks, checkpoints (a store passed in), progress bar.
 
 The device does all arithmetic inside :func:`~inrjax.inr.train.make_fit`'s
 ``run_chunk``; this loop only moves a scalar or two per chunk to the host.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import time
-from typing import Any
+from typing import Any, Protocol
 
 import jax
 import numpy as np
@@ -16,7 +16,20 @@ from tqdm.auto import tqdm
 
 from inrjax.inr.data import FitData
 from inrjax.inr.train import Fit, FitState, Hyper
-from inrjax.io.checkpoints import CheckpointStore
+
+
+class CheckpointStore(Protocol):
+    """Where a fit's checkpoints go (:class:`inrjax.io.checkpoints.CheckpointStore` is one): the
+    fit takes it as an argument, so the fit itself opens no files."""
+
+    every: int  # save after every ``every``-th chunk (and after the last)
+    directory: Any  # named in messages
+
+    def all_steps(self) -> list[int]: ...
+
+    def restore_latest(self, like: Any) -> tuple[int, Any, list[dict[str, float]]] | None: ...
+
+    def save(self, step: int, state: Any, history: list[dict[str, float]]) -> Any: ...
 
 
 # The loss terms of the fit's two heads, as the chunk metrics name them.

@@ -32,7 +32,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import jax
 import jax.numpy as jnp
+import numpy as np
+
+from inrjax import settings
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,6 +64,18 @@ class MotionConfig:
         e.g. an image-based estimate, while the residuals still learn).
       w_prior: weight of ``|w - init_w|^2`` (per (mm/mm)^2) in the loss: a soft pull to the
         start (an estimate), so a long fit cannot trade ``w`` against the field (0: none).
+
+    How ``w`` starts (:mod:`inrjax.inr.motion_start`; the fit itself reads only the fields above):
+      w_from_truth: on simulated sweeps, fix ``w`` at the simulator's true motion (no residuals,
+        not learned): the oracle that bounds what a learned ``w`` can reach.
+      along_vessel: without ``init_w``, start ``w`` at the anatomy's shift along the sweep axis
+        and along AP estimated from the images (:mod:`inrjax.breathing.along_vessel`), where
+        that estimate is informative.
+      hold_along_vessel: with ``along_vessel``, hold ``w``'s component along the sweep axis at
+        that start (the estimate, or 0 where it is uninformative); the fit moves the rest.
+      hold_estimate: with ``along_vessel``, hold all of ``w`` at the images' estimate where it
+        is informative (``w_lr_scale = 0``; the residuals still learn); where it is not, ``w``
+        learns from 0.
     """
 
     residual: bool = True
@@ -73,21 +89,28 @@ class MotionConfig:
     hold_axis: tuple[float, float, float] | None = None
     w_lr_scale: float = 1.0
     w_prior: float = 0.0
+    w_from_truth: bool = False
+    along_vessel: bool = False
+    hold_along_vessel: bool = False
+    hold_estimate: bool = False
 
     def __post_init__(self):
+        for key in ("init_w", "hold_axis"):  # a YAML list -> a tuple (the config stays hashable)
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, tuple(float(x) for x in getattr(self, key)))
         if not 0.0 <= self.warmup < 1.0:
-            raise ValueError(f"motion warmup={self.warmup}: must be a fraction of the schedule in [0, 1)")
+            raise settings.SettingError(f"motion.warmup={self.warmup}: must be a fraction of the schedule in [0, 1)")
         if not 0.0 <= self.register <= 1.0 - self.warmup:
-            raise ValueError(f"motion register={self.register}: warm-up and registration exceed the schedule")
+            raise settings.SettingError(f"motion.register={self.register}: warm-up and registration exceed the schedule")
         if self.init_w is not None and (len(self.init_w) != 3 or not all(map(math.isfinite, self.init_w))):
-            raise ValueError(f"motion init_w={self.init_w}: must be 3 finite numbers (mm/mm)")
+            raise settings.SettingError(f"motion.init_w={self.init_w}: must be 3 finite numbers (mm/mm)")
         if self.hold_axis is not None and (len(self.hold_axis) != 3
                                            or not abs(math.hypot(*self.hold_axis) - 1.0) < 1e-6):
-            raise ValueError(f"motion hold_axis={self.hold_axis}: must be a unit 3-vector")
+            raise settings.SettingError(f"motion.hold_axis={self.hold_axis}: must be a unit 3-vector")
         if not (math.isfinite(self.w_prior) and self.w_prior >= 0.0):
-            raise ValueError(f"motion w_prior={self.w_prior}: must be finite and >= 0")
+            raise settings.SettingError(f"motion.w_prior={self.w_prior}: must be finite and >= 0")
         if not (math.isfinite(self.w_lr_scale) and self.w_lr_scale >= 0.0):
-            raise ValueError(f"motion w_lr_scale={self.w_lr_scale}: must be finite and >= 0")
+            raise settings.SettingError(f"motion.w_lr_scale={self.w_lr_scale}: must be finite and >= 0")
 
 
 def init_params(num_slots: int, cfg: MotionConfig) -> dict:
@@ -136,4 +159,16 @@ def summary(params: dict, frames: jnp.ndarray | None = None) -> dict:
         n = np.linalg.norm(d, axis=-1)
         out.update(motion_delta_rms_mm=float(np.sqrt(np.mean(n**2))), motion_delta_max_mm=float(n.max()),
                    motion_delta_mean_mm=[float(x) for x in d.mean(0)])
+    return out
+
+
+def corrected_poses(W_T_I: np.ndarray, breath_mm: np.ndarray | None, params) -> np.ndarray:
+    """``[N, 4, 4]`` poses moved to the exhale reference by a fit's motion correction (``params``
+    with a ``"motion"`` entry); as they are without one."""
+    if breath_mm is None or not isinstance(params, dict) or "motion" not in params:
+        return W_T_I
+    m = jax.device_get(params["motion"])
+    shift = np.asarray(shift_mm(m, breath_mm, np.arange(len(breath_mm))), np.float64)
+    out = np.array(W_T_I, np.float64, copy=True)
+    out[:, :3, 3] -= shift
     return out

@@ -19,7 +19,7 @@ fit draws exactly what an uninterrupted one would.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Literal, NamedTuple
+from typing import Callable, NamedTuple
 
 import flax.struct
 import jax
@@ -41,6 +41,7 @@ class TrainConfig:
     """Static schedule of a fit.
 
     Attributes:
+      name: the preset's name (``fast``, ``paper``), for tables.
       batch: ``"slice"`` (paper: one slice per step) or ``"pixels"``.
       batch_size: pixels per step for ``batch="pixels"``.
       epochs: passes over the training slices for ``batch="slice"``.
@@ -71,7 +72,8 @@ class TrainConfig:
       ema_decay: ``keep="ema"``'s decay per step (0.999: a time constant of 1000 steps).
     """
 
-    batch: Literal["slice", "pixels"] = "pixels"
+    name: str = "custom"
+    batch: str = "pixels"
     batch_size: int = 4096
     epochs: int = 1000
     steps: int = 2000
@@ -83,7 +85,7 @@ class TrainConfig:
     slab_mm: float = 0.0
     grad_clip_norm: float = 0.0
     adam_eps: float = 1e-8
-    keep: Literal["last", "best", "ema"] = "last"
+    keep: str = "last"
     ema_decay: float = 0.999
 
     def __post_init__(self) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from inrjax.sampling.grid import Grid
+from inrjax.grid import Grid
 
 
 def coverage_mask(W_T_I: np.ndarray, pixel_mask: np.ndarray, grid: Grid, gap_mm: float | None = None,

@@ -3,12 +3,12 @@
 A 256^3 grid is 16.7 M points; evaluating it at once would hold every layer's
 activations for all of them. Points are instead generated and evaluated one fixed
 -size chunk at a time by one compiled function, and only the outputs (intensity
-and foreground probability, float32) are kept on the host.
+and foreground probability, float32) are kept on the host. Volumes come back in the
+``[nx, ny, nz]`` layout of :class:`inrjax.grid.Grid`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Callable
 
@@ -16,44 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-
-@dataclasses.dataclass(frozen=True)
-class Grid:
-    """An axis-aligned voxel grid in world mm.
-
-    Attributes:
-      origin_mm: ``[3]`` world position of the centre of voxel (0, 0, 0).
-      spacing_mm: ``[3]`` voxel size.
-      shape: ``(X, Y, Z)`` number of voxels per axis.
-    """
-
-    origin_mm: tuple[float, float, float]
-    spacing_mm: tuple[float, float, float]
-    shape: tuple[int, int, int]
-
-    @property
-    def num_voxels(self) -> int:
-        return int(np.prod(self.shape))
-
-    def voxel_centres(self, flat_index: np.ndarray) -> np.ndarray:
-        """World mm ``[K, 3]`` of the voxels with C-order flat indices ``[K]``."""
-        ijk = np.stack(np.unravel_index(flat_index, self.shape), -1)
-        return np.asarray(self.origin_mm) + ijk * np.asarray(self.spacing_mm)
-
-    @classmethod
-    def covering(cls, lo_mm, hi_mm, spacing_mm: float | tuple, max_voxels_per_axis: int = 512) -> "Grid":
-        """The grid of isotropic (or given) spacing whose voxel centres span ``[lo, hi]``."""
-        lo, hi = np.asarray(lo_mm, float), np.asarray(hi_mm, float)
-        sp = np.broadcast_to(np.asarray(spacing_mm, float), (3,))
-        shape = np.maximum(np.ceil((hi - lo) / sp).astype(int) + 1, 2)
-        if (shape > max_voxels_per_axis).any():
-            raise ValueError(
-                f"Grid.covering: {tuple(shape)} voxels at spacing {tuple(sp)} mm exceeds "
-                f"{max_voxels_per_axis} per axis; raise the spacing"
-            )
-        centre = 0.5 * (lo + hi)
-        origin = centre - 0.5 * (shape - 1) * sp
-        return cls(tuple(origin), tuple(sp), tuple(int(s) for s in shape))
+from inrjax.grid import Grid
 
 
 @functools.lru_cache(maxsize=8)

@@ -9,6 +9,7 @@ import pytest
 
 from inrjax.baselines import compounding as C
 from inrjax.data import plus
+from inrjax.grid import Grid
 
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "plus"
 needs_data = pytest.mark.skipif(
@@ -33,8 +34,8 @@ def test_matches_plus_reference_volume(config, ref):
     res = C.compound(seq.frames, W_T_I, ok, opts)
     want, img = _reference(ref)
     assert res.grid.shape == img.GetSize()
-    np.testing.assert_allclose(res.grid.origin, img.GetOrigin(), atol=1e-3)  # file keeps 6 significant digits
-    np.testing.assert_allclose(res.grid.spacing, img.GetSpacing())
+    np.testing.assert_allclose(res.grid.origin_mm, img.GetOrigin(), atol=1e-3)  # file keeps 6 significant digits
+    np.testing.assert_allclose(res.grid.spacing_mm, img.GetSpacing())
     assert res.volume.dtype == np.uint8
     err = np.abs(res.volume.astype(int) - want.astype(int))
     # Measured: NN_MEAN 100 % within 2 (max 1, 99.6 % exact); LN_MAXI bit-exact.
@@ -50,7 +51,7 @@ def _frame_at(values: np.ndarray, spacing=0.5, offset=(0.0, 0.0, 0.0)):
 
 
 def _grid(n=(6, 5, 3), spacing=0.5):
-    return C.Grid(origin=(0.0, 0.0, 0.0), spacing=(spacing,) * 3, shape=n)
+    return Grid(origin_mm=(0.0, 0.0, 0.0), spacing_mm=(spacing,) * 3, shape=n)
 
 
 def test_frame_at_known_pose_lands_in_predicted_voxels():
@@ -105,7 +106,7 @@ def test_linear_max_splats_only_corners_with_weight_at_least_one_eighth():
     T = np.eye(4)
     T[:3, 3] = (1.25, 1.25, 1.25)  # voxel index (1.25, 1.25, 1.25) at spacing 1
     opts = C.CompoundingOptions(output_spacing=(1.0,) * 3, interpolation="LINEAR", compounding="MAXIMUM")
-    res = C.compound(frame[None], T[None], options=opts, grid=C.Grid((0, 0, 0), (1, 1, 1), (3, 3, 3)))
+    res = C.compound(frame[None], T[None], options=opts, grid=Grid((0, 0, 0), (1, 1, 1), (3, 3, 3)))
     # weights: 0.75^3 = 0.42 at (1,1,1); 0.75^2 * 0.25 = 0.14 at its 3 face neighbours toward +; rest < 1/8
     hit = {tuple(int(v) for v in z) for z in np.argwhere(res.volume == 99)}
     assert hit == {(1, 1, 1), (2, 1, 1), (1, 2, 1), (1, 1, 2)}
@@ -118,7 +119,7 @@ def test_linear_mean_weighted_average_float_frames():
     T = np.diag([0.5, 1.0, 1.0, 1.0])
     T[0, 3] = 0.25
     opts = C.CompoundingOptions(output_spacing=(1.0,) * 3, interpolation="LINEAR", compounding="MEAN")
-    res = C.compound(frame[None], T[None], options=opts, grid=C.Grid((0, 0, 0), (1, 1, 1), (2, 1, 1)))
+    res = C.compound(frame[None], T[None], options=opts, grid=Grid((0, 0, 0), (1, 1, 1), (2, 1, 1)))
     np.testing.assert_allclose(res.volume[0, 0], [(0.75 * 0.2 + 0.25 * 0.6), (0.25 * 0.2 + 0.75 * 0.6)], atol=1e-3)
 
 
@@ -142,7 +143,7 @@ def test_clip_rectangle_limits_pasted_pixels():
     opts = C.CompoundingOptions(output_spacing=(1.0,) * 3, clip_rectangle_origin=(1, 1), clip_rectangle_size=(2, 1))
     m = C.pixel_mask((4, 4), opts)
     assert np.argwhere(m).tolist() == [[1, 1], [1, 2], [1, 3], [2, 1], [2, 2], [2, 3]]  # PLUS: x1 = 1 + 2
-    res = C.compound(frame[None], np.eye(4)[None], options=opts, grid=C.Grid((0, 0, 0), (1, 1, 1), (4, 4, 1)))
+    res = C.compound(frame[None], np.eye(4)[None], options=opts, grid=Grid((0, 0, 0), (1, 1, 1), (4, 4, 1)))
     assert int((res.volume > 0).sum()) == 6
 
 
@@ -150,7 +151,7 @@ def test_auto_grid_spans_valid_frames():
     T0, T1 = np.eye(4), np.eye(4)
     T1[2, 3] = 3.0
     g = C.auto_grid(np.stack([T0, T1]), np.array([True, True]), (11, 21), C.CompoundingOptions(output_spacing=(0.5,) * 3))
-    assert g.origin == (0.0, 0.0, 0.0) and g.shape == (41, 21, 7)
+    assert g.origin_mm == (0.0, 0.0, 0.0) and g.shape == (41, 21, 7)
     g = C.auto_grid(np.stack([T0, T1]), np.array([True, False]), (11, 21), C.CompoundingOptions())
     assert g.shape == (21, 11, 1)
 
@@ -182,7 +183,7 @@ def test_label_masks_compound_to_label_volume():
     labels[1, 0, 0] = 1
     labels[1, 1, 1] = 1  # only one of the two frames says class 1 here
     T = np.stack([np.eye(4)] * 2)
-    grid = C.Grid((0, 0, 0), (1, 1, 1), (2, 2, 1))
+    grid = Grid((0, 0, 0), (1, 1, 1), (2, 2, 1))
     lab, _ = C.compound_labels(labels, T, options=C.CompoundingOptions(compounding="MEAN"), grid=grid)
     assert lab[0].tolist() == [[1, 0], [0, 0]]  # MEAN 127 < background 128 at (1, 1)
     lab, _ = C.compound_labels(labels, T, options=C.CompoundingOptions(compounding="MAXIMUM"), grid=grid)

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from inrjax.baselines import compounding as C
-from inrjax.baselines import compounding_jax as J
+from inrjax.baselines.compounding import paste_jax as J
+from inrjax.baselines.compounding import splat_jax
+from inrjax.grid import Grid
 
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "plus"
 needs_data = pytest.mark.skipif(
@@ -102,7 +104,7 @@ def test_chunk_size_does_not_change_the_result():
 def test_latest_takes_the_last_frame_even_if_smaller():
     frames = np.stack([np.full((2, 2), 0.9, np.float32), np.full((2, 2), 0.2, np.float32)])
     T = np.stack([np.diag([0.5, 0.5, 1.0, 1.0])] * 2)
-    grid = C.Grid((0.0, 0.0, 0.0), (0.5, 0.5, 0.5), (2, 2, 1))
+    grid = Grid((0.0, 0.0, 0.0), (0.5, 0.5, 0.5), (2, 2, 1))
     for mode, want in (("LATEST", 0.2), ("MAXIMUM", 0.9), ("MEAN", 0.55)):
         opts = C.CompoundingOptions(output_spacing=(0.5,) * 3, compounding=mode)
         res = J.compound_jax(frames, T, None, opts, grid, frames_per_chunk=2)  # both frames in one step
@@ -116,8 +118,8 @@ def test_splat_compiles_once_for_repeated_calls():
     grid = C.auto_grid(T, np.ones(4, bool), frames.shape[1:], opts)
     J.compound_jax(frames, T, None, opts, grid, frames_per_chunk=2)
     J.compound_jax(frames[::-1].copy(), T[::-1].copy(), None, opts, grid, frames_per_chunk=2)
-    spec = J.SplatSpec(grid.shape, frames.shape[1:], "LINEAR", "MEAN", True, 2)
-    assert J._make_splat_cached(spec)._cache_size() == 1
+    spec = splat_jax.SplatSpec(grid.shape, frames.shape[1:], "LINEAR", "MEAN", True, 2)
+    assert splat_jax.make_splat_cached(spec)._cache_size() == 1
 
 
 # ----------------------------------------------------------------------------- PLUS data
@@ -148,7 +150,7 @@ def test_plus_linear_maximum_is_bit_exact_to_plus_reference(spine):
     W_T_I, ok, opts = cfgs["LN_MAXI"]
     res = J.compound_jax(frames, W_T_I, ok, opts)  # 820 x 616 uint8 frames
     want = _reference("LNMAXI")
-    assert res.grid.array_shape == want.shape and res.volume.dtype == np.uint8
+    assert res.grid.zyx_shape == want.shape and res.volume.dtype == np.uint8
     np.testing.assert_array_equal(res.volume, want)  # PLUS's own criterion is |err| <= 2
 
 

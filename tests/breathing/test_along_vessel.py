@@ -84,37 +84,36 @@ def test_bad_input_is_named():
         sweep_axis(np.tile(np.eye(4), (3, 1, 1)))
 
 
-def test_pipeline_starts_the_motion_model_from_an_informative_estimate_only():
+def test_motion_starts_from_an_informative_estimate_only():
     from types import SimpleNamespace
 
-    from inrjax import pipeline
-    from inrjax.config import Config
+    from inrjax.inr.motion import MotionConfig
+    from inrjax.inr.motion_start import starting_motion
 
-    cfg = Config()
-    cfg.breathing.mode, cfg.breathing.motion_along_vessel = "motion", True
+    cfg = MotionConfig(along_vessel=True)
     for along, informative in ((True, True), (False, False)):
         frames, labels, W_T_I, s = _sweep(-0.8, along=along)
         sweep = SimpleNamespace(frames=frames, labels=labels, W_T_I=W_T_I)
-        got, est = pipeline.start_along_vessel(cfg, sweep, s, np.ones(len(s), bool))
-        assert est.informative is informative
+        got, est = starting_motion(cfg, sweep, s, np.ones(len(s), bool))
+        assert est["motion_along_vessel_used"] is informative
         if informative:
-            np.testing.assert_allclose(got.breathing.motion_init_w, [0.0, est.c, est.ap], atol=1e-3)
-            assert pipeline.motion_config(got).init_w == pytest.approx((0.0, est.c, est.ap), abs=1e-3)
+            want = (0.0, est["motion_along_vessel_c"], est["motion_along_vessel_ap"])
+            assert got.init_w == pytest.approx(want, abs=1e-3)
+            assert est["motion_init_w"] == pytest.approx(want, abs=1e-3)
         else:
-            assert got.breathing.motion_init_w is None
+            assert got.init_w is None and got.w_prior == 0.0 and est["motion_init_w"] is None
 
 
-def test_pipeline_starts_from_zero_where_no_estimate_can_be_made(caplog):
-    """No aorta masks (a PLUS sweep has no labels): a warning, and the config unchanged."""
+def test_motion_starts_from_zero_where_no_estimate_can_be_made(caplog):
+    """No aorta masks (a PLUS sweep has no labels): a warning, ``w`` starts at 0, nothing estimated."""
     from types import SimpleNamespace
 
-    from inrjax import pipeline
-    from inrjax.config import Config
+    from inrjax.inr.motion import MotionConfig
+    from inrjax.inr.motion_start import starting_motion
 
-    cfg = Config()
-    cfg.breathing.mode, cfg.breathing.motion_along_vessel = "motion", True
+    cfg = MotionConfig(along_vessel=True)
     frames, labels, W_T_I, s = _sweep(-0.8, n=40)
     sweep = SimpleNamespace(frames=frames, labels=np.zeros_like(labels), W_T_I=W_T_I)
     with caplog.at_level("WARNING"):
-        got, est = pipeline.start_along_vessel(cfg, sweep, s, np.ones(len(s), bool))
-    assert est is None and got is cfg and "aorta mask" in caplog.text
+        got, est = starting_motion(cfg, sweep, s, np.ones(len(s), bool))
+    assert est == {} and got.init_w is None and got.w_prior == 0.0 and "aorta mask" in caplog.text

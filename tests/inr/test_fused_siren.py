@@ -9,7 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from inrjax.inr.fused_siren import make_fused_apply, sine_dense
+from inrjax.inr.fused_apply import make_fused_apply
+from inrjax.inr.fused_siren import sine_dense
 from inrjax.inr.losses import masked_loss
 from inrjax.inr.siren import ModelConfig, make_field
 

@@ -10,20 +10,24 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from inrjax import pipeline
-from inrjax.breathing.phase import NoExhaleMinimaError, breathing_state_mm
-from inrjax.config import Config, DataConfig
+from inrjax.breathing.exhale_minima import NoExhaleMinimaError
+from inrjax.breathing.selection import BreathingConfig, breathing_state
+from inrjax.breathing.state import breathing_state_mm
 from inrjax.data import calibration
 from inrjax.data.synthetic import default_geometry, tube_sweep
+from inrjax.grid import Grid
 from inrjax.inr import motion as motion_lib
 from inrjax.inr import train as train_lib
 from inrjax.inr.data import bounding_box_mm, make_fit_data
 from inrjax.inr.loop import run_fit
+from inrjax.inr.motion_start import starting_motion
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import Hyper, TrainConfig, make_fit
 from inrjax.io.checkpoints import CheckpointStore
+from inrjax.metrics.holdout import equivalent_radius_mm
 from inrjax.sampling.coverage import coverage_mask
-from inrjax.sampling.grid import Grid, sample_field
+from inrjax.sampling.grid import sample_field
+from inrjax.types import Truth
 
 TINY = ModelConfig(num_freqs=3, depth=2, width=32)
 W_TRUE = (0.4, 0.0, 0.7)  # the tube moves 0.4 mm laterally and 0.7 mm up per mm of skin rise
@@ -45,13 +49,13 @@ def _tube_errors(fit, state, sweep, breath, phantom):
     the equivalent radius of its cross-sections against the truth, and the area where fit and
     truth disagree per mm of true wall (the mean wall displacement; a tube smeared by breathing
     keeps its area but moves)."""
-    W_T_I = pipeline.corrected_poses(sweep.W_T_I, breath, state.params)
+    W_T_I = motion_lib.corrected_poses(sweep.W_T_I, breath, state.params)
     fan = calibration.fan_mask(sweep.geometry)
     lo, hi = bounding_box_mm(W_T_I, fan)
     grid = Grid.covering(lo, hi, 1.0)
     _, probs = sample_field(fit.apply, state.params, state.center_mm, state.half_extent_mm, grid, 65536)
     fg = 1.0 - probs[..., 0]
-    r = pipeline.equivalent_radius_mm(fg, grid)
+    r = equivalent_radius_mm(fg, grid.spacing_mm)
     centres = grid.voxel_centres(np.arange(grid.num_voxels)).reshape(grid.shape + (3,))
     covered = coverage_mask(W_T_I, fan, grid)
     wrong = ((fg > 0.5) != (phantom.label(centres) > 0)) & covered
@@ -151,13 +155,12 @@ def test_motion_fit_resumes_exactly(tmp_path):
 
 def test_motion_mode_needs_a_breathing_trace():
     sweep, _ = _breathing_sweep()
-    cfg = Config(data=DataConfig())
-    cfg.breathing.mode = "motion"
+    cfg = BreathingConfig(mode="motion")
     with pytest.raises(ValueError, match="no probe-tip trajectory"):
-        pipeline.breathing_state(cfg, sweep.replace(trajectory=None))
+        breathing_state(cfg, sweep.replace(trajectory=None))
     still = sweep.replace(trajectory=sweep.trajectory * np.array([1.0, 1.0, 0.0]))  # probe never rises
     with pytest.raises(NoExhaleMinimaError, match="breathing state for the motion model"):
-        pipeline.breathing_state(cfg, still)
+        breathing_state(cfg, still)
 
 
 def test_regulariser_and_shift_by_hand():
@@ -201,13 +204,12 @@ def test_warmup_fits_reference_frames_alone_with_the_correction_frozen():
 
 
 def test_oracle_fixes_the_true_w_and_needs_a_simulated_truth():
-    cfg = Config(data=DataConfig())
-    cfg.breathing.mode, cfg.breathing.motion_w_from_truth = "motion", True
-    got = pipeline.motion_config(pipeline.oracle_motion(cfg, pipeline.Truth(motion_w=(0.0, -0.8, 0.6))))
+    cfg = motion_lib.MotionConfig(w_from_truth=True)
+    got, _ = starting_motion(cfg, None, None, None, truth_w=(0.0, -0.8, 0.6))
     assert got.init_w == pytest.approx((0.0, -0.8, 0.6)) and got.lr_scale == 0.0 and not got.residual
     np.testing.assert_allclose(motion_lib.init_params(4, got)["w"], [0.0, -0.8, 0.6], rtol=1e-6)
     with pytest.raises(ValueError, match="no true motion"):
-        pipeline.oracle_motion(cfg, pipeline.Truth())
+        starting_motion(cfg, None, None, None, truth_w=Truth().motion_w)
     with pytest.raises(ValueError, match="init_w"):
         motion_lib.MotionConfig(init_w=(0.0, float("nan"), 1.0))
 

@@ -4,7 +4,7 @@ import numpy as np
 
 from inrjax.mesh import LabelVolume, marching_cubes
 from inrjax.metrics import centreline, diameter_error, max_diameter
-from inrjax.metrics.diameter import _Slicer, section
+from inrjax.metrics.cross_section import MeshSlicer, section
 
 
 def cubes_mesh(sdf, half_width_mm, length_mm, sp=0.5):
@@ -41,7 +41,7 @@ def test_oblique_section_overstates_diameter(straight_bulged_tube):
     # Why orthogonal planes matter: a cut tilted by a from the tube's normal plane is an
     # ellipse of major axis 2R / cos(a).
     mesh, _ = straight_bulged_tube
-    sl = _Slicer(mesh.to_trimesh())
+    sl = MeshSlicer(mesh.to_trimesh())
     o = np.array([0.0, 12.0, -45.0])  # R = 10 mm here: the bulge is 48 mm away, 4 widths
     a = np.deg2rad(30.0)
     tilted = section(sl, o, np.array([0.0, np.cos(a), np.sin(a)]))
@@ -128,7 +128,7 @@ def test_moment_ellipse_of_an_elliptic_tube_is_its_major_axis():
 
 def test_moment_ellipse_axes_of_a_rectangle():
     # A w x h rectangle has second moments w^2/12 and h^2/12: axes 4 sqrt(w^2/12) = 2w/sqrt(3).
-    from inrjax.metrics.diameter import moment_ellipse_axes
+    from inrjax.metrics.cross_section import moment_ellipse_axes
 
     poly = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 2.0], [0.0, 2.0]]) @ np.array([[0.6, 0.8], [-0.8, 0.6]])
     np.testing.assert_allclose(moment_ellipse_axes(poly), [12 / np.sqrt(3), 4 / np.sqrt(3)], rtol=1e-9)

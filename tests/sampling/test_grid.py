@@ -6,9 +6,10 @@ import jax
 import numpy as np
 import pytest
 
+from inrjax.grid import Grid
 from inrjax.inr.siren import ModelConfig, make_field
 from inrjax.io.volumes import read_volume, write_volume
-from inrjax.sampling.grid import Grid, evaluate_points, sample_field
+from inrjax.sampling.grid import evaluate_points, sample_field
 
 
 def test_chunked_sampling_matches_direct():
@@ -55,7 +56,7 @@ def test_supersampling_averages_each_voxel_over_its_sub_lattice(s):
 
 
 def test_supersample_must_be_a_positive_integer():
-    from inrjax.config import SamplingConfig
+    from inrjax.sampling.fields import SamplingConfig
 
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="sampling.supersample"):
@@ -70,15 +71,6 @@ def test_point_evaluation_in_padded_chunks_matches_direct():
     assert ip.shape == (100,) and logits.shape == (100, 3)
     np.testing.assert_allclose(ip, want_ip, atol=1e-5)
     np.testing.assert_allclose(logits, want_logits, atol=1e-5)
-
-
-def test_covering_grid_spans_box():
-    g = Grid.covering([0, 0, 0], [10.2, 5.0, 3.0], 1.0)
-    lo = np.asarray(g.origin_mm)
-    hi = lo + (np.asarray(g.shape) - 1) * np.asarray(g.spacing_mm)
-    assert (lo <= [0, 0, 0]).all() and (hi >= [10.2, 5.0, 3.0]).all()
-    with pytest.raises(ValueError, match="exceeds"):
-        Grid.covering([0, 0, 0], [1000, 1, 1], 0.1)
 
 
 @pytest.mark.parametrize("ext", [".nii.gz", ".mha"])

@@ -262,13 +262,13 @@ def test_bmode_frame_over_the_tube(vol, setup):
 
 @pytest.mark.slow
 def test_tiny_sweep_of_the_label_map_reconstructs(tmp_path, tube_map):
-    """``pipeline.run(data=sim, volunteer=from_labelmap, debug=tiny)``: the robot finds and
+    """``run_lib.run(data=sim, volunteer=from_labelmap, debug=tiny)``: the robot finds and
     follows the tube, and the INR's mesh lies on it. ~2 min on 2 cores, nearly all of it
     compiling the robot loop (init ~30 s, frame step ~50 s; 30 frames run in 2 s)."""
     from hydra import compose, initialize_config_dir
 
-    from inrjax import config as config_lib
-    from inrjax import pipeline
+    from inrjax.app import config as config_lib
+    from inrjax.app import run as run_lib
 
     config_lib.register()
     from inrjax.data.sweeps import load_sweep
@@ -283,7 +283,7 @@ def test_tiny_sweep_of_the_label_map_reconstructs(tmp_path, tube_map):
     ]
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = config_lib.to_typed(compose(config_name="config", overrides=overrides))
-    metrics = pipeline.run(cfg, tmp_path)
+    metrics = run_lib.run(cfg, tmp_path)
     sweep = load_sweep(tmp_path / "sweep.npz")
     assert sweep.num_frames >= 20 and sweep.labels.reshape(sweep.num_frames, -1).any(1).mean() > 0.8
     assert metrics["truth_max_diameter_mm"] == pytest.approx(2 * R_MM, abs=1.0)

@@ -1,7 +1,7 @@
 """PLUS's automatic output grid on synthetic sweeps whose extents sit at voxel boundaries.
 
 Expected integers are worked out by hand from IGSIO's ``SetOutputExtentFromFrameList`` /
-``AddImageToExtent`` (see ``inrjax/baselines/plus_extent.py``); ``_igsio`` re-states that C++
+``AddImageToExtent`` (see ``inrjax/baselines/compounding/output_grid.py``); ``_igsio`` re-states that C++
 in plain Python as a second, independent check.
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from inrjax.baselines import compounding as C
-from inrjax.baselines import plus_extent as E
+from inrjax.baselines.compounding import output_grid as E
 
 H, W = 11, 21  # image rows, columns: pixel x in 0..20, y in 0..10
 EPS = 1e-6
@@ -69,41 +69,29 @@ SPACING = (1.0, 0.5, 1.0)
 
 
 @pytest.mark.parametrize(
-    "sign,want_dims",
+    "rule,sign,want_origin,want_dims",
     [
         # current: origin = floor(min / s) s = (0.0, -0.5, 1.0);
         #   x: ceil((10 - EPS - 0) / 1) = 10 -> 11;  y: ceil((4.5 - EPS + 0.5) / 0.5) = ceil(9.999998) = 10 -> 11;
         #   z: ceil((3 - EPS - 1) / 1) = 2 -> 3
-        (-1, (11, 11, 3)),
+        ("current", -1, (0.0, -0.5, 1.0), (11, 11, 3)),
         # x: ceil(10.000001) = 11 -> 12;  y: ceil(10.000002) = 11 -> 12;  z: ceil(2.000001) = 3 -> 4
-        (+1, (12, 12, 4)),
-    ],
-)
-def test_current_rule_at_voxel_boundaries(sign, want_dims):
-    Ts = _sweep(sign)
-    origin, dims = E.plus_output_grid(Ts, np.ones(2, bool), (H, W), SPACING, rule="current")
-    assert dims == want_dims
-    assert origin == (0.0, -0.5, 1.0)
-    assert (origin, dims) == _igsio(Ts, (H, W), SPACING)
-
-
-@pytest.mark.parametrize(
-    "sign,want_dims",
-    [
+        ("current", +1, (0.0, -0.5, 1.0), (12, 12, 4)),
         # legacy: origin = min = (0.25, -0.3, 1.0); dims = int(size / s) + 1:
         #   x: int(9.75 - EPS) = 9 -> 10;  y: int((4.8 - EPS) / 0.5) = int(9.599998) = 9 -> 10;
         #   z: int(2 - EPS) = 1 -> 2
-        (-1, (10, 10, 2)),
+        ("legacy", -1, (0.25, -0.3, 1.0), (10, 10, 2)),
         # x: int(9.750001) = 9 -> 10;  y: int(9.600002) = 9 -> 10;  z: int(2.000001) = 2 -> 3
-        (+1, (10, 10, 3)),
+        ("legacy", +1, (0.25, -0.3, 1.0), (10, 10, 3)),
     ],
 )
-def test_legacy_rule_at_voxel_boundaries(sign, want_dims):
+def test_rules_at_voxel_boundaries(rule, sign, want_origin, want_dims):
     Ts = _sweep(sign)
-    origin, dims = E.plus_output_grid(Ts, np.ones(2, bool), (H, W), SPACING, rule="legacy")
+    origin, dims = E.plus_output_grid(Ts, np.ones(2, bool), (H, W), SPACING, rule=rule)
     assert dims == want_dims
-    np.testing.assert_allclose(origin, (0.25, -0.3, 1.0), rtol=0, atol=1e-12)
-    assert (origin, dims) == _igsio(Ts, (H, W), SPACING, rule="legacy")
+    # current: the origin is a multiple of the spacing, exactly; legacy: the corner, to round-off
+    assert origin == pytest.approx(want_origin, rel=0, abs=0 if rule == "current" else 1e-12)
+    assert (origin, dims) == _igsio(Ts, (H, W), SPACING, rule=rule)
 
 
 def test_legacy_size_boundary_and_invalid_frames_skipped():
@@ -176,15 +164,15 @@ def test_fan_mask_does_not_change_the_grid(sign):
     opts = C.CompoundingOptions(output_spacing=(1.0,) * 3, extent_rule="current", **fan)
     g = C.auto_grid(Ts, np.ones(2, bool), (H, W), opts)
     assert g.shape == (12, 3, 6)
-    assert g.origin == ((-1.0 if sign < 0 else 0.0), 0.0, -5.0)
-    assert (g.origin, g.shape) == _igsio(Ts, (H, W), (1.0,) * 3)
+    assert g.origin_mm == ((-1.0 if sign < 0 else 0.0), 0.0, -5.0)
+    assert (g.origin_mm, g.shape) == _igsio(Ts, (H, W), (1.0,) * 3)
     plain = C.CompoundingOptions(output_spacing=(1.0,) * 3, extent_rule="current")
     no_fan = C.auto_grid(Ts, np.ones(2, bool), (H, W), plain)
-    assert (no_fan.origin, no_fan.shape) == (g.origin, g.shape)
+    assert (no_fan.origin_mm, no_fan.shape) == (g.origin_mm, g.shape)
     # legacy: origin = min = (sign*EPS, 0, -5); x: int(10) = 10 -> 11; y: int(2) -> 3; z: int(5) -> 6
     leg = C.auto_grid(Ts, np.ones(2, bool), (H, W), C.CompoundingOptions(output_spacing=(1.0,) * 3, **fan))
     assert leg.shape == (11, 3, 6)
-    assert (leg.origin, leg.shape) == _igsio(Ts, (H, W), (1.0,) * 3, rule="legacy")
+    assert (leg.origin_mm, leg.shape) == _igsio(Ts, (H, W), (1.0,) * 3, rule="legacy")
 
 
 def test_auto_grid_passes_the_clip_rectangle_and_rule():
@@ -192,6 +180,6 @@ def test_auto_grid_passes_the_clip_rectangle_and_rule():
     opts = C.CompoundingOptions(output_spacing=(0.5,) * 3, clip_rectangle_origin=(2, 3), clip_rectangle_size=(10, 5),
                                 extent_rule="current")
     g = C.auto_grid(T, np.ones(1, bool), (H, W), opts)
-    assert g.shape == (12, 7, 1) and g.origin == pytest.approx((1.0, 1.5, 0.0))
+    assert g.shape == (12, 7, 1) and g.origin_mm == pytest.approx((1.0, 1.5, 0.0))
     with pytest.raises(ValueError, match="extent rule"):
         E.plus_output_grid(T, np.ones(1, bool), (H, W), (1, 1, 1), rule="newest")

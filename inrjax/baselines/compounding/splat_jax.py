@@ -1,13 +1,12 @@
-"""Freehand compounding in JAX: the float-frame path of :mod:`inrjax.baselines.compounding`.
+"""The compiled splat of the JAX compounding path: frames -> flat volume and accumulation.
 
-Same grid, options, pixel mask and PLUS rules as the numpy module (its :class:`Grid`,
-:class:`CompoundingOptions`, :func:`auto_grid`, :func:`pixel_mask` are reused, not copied):
+One jitted program per :class:`SplatSpec` scatters the pixels of ``frames_per_chunk`` frames
+per ``lax.scan`` step, with PLUS's rules (as :mod:`~inrjax.baselines.compounding.paste`):
 
-- Pixel -> voxel index ``M = grid.index_T_world() @ W_T_I``. With ``fixed_point`` (PLUS
-  ``Optimization=FULL``) ``M`` is rounded to 18.14 fixed point on the host (float64) and the
-  per-pixel maths runs in exact int32, so voxel indices and trilinear weights are bit-identical
-  to the numpy module; otherwise it runs in the default JAX float (float32 unless x64 is on),
-  and a pixel lying within float32 rounding of a voxel boundary may land one voxel over.
+- Positions come from ``M [N, 3, 4]`` (:func:`~inrjax.baselines.compounding.paste_jax.index_transforms`):
+  int32 18.14 fixed point with ``fixed_point``, so voxel indices and trilinear weights are
+  bit-identical to the numpy module; otherwise the default JAX float (float32 unless x64 is
+  on), where a pixel within float32 rounding of a voxel boundary may land one voxel over.
 - NEAREST_NEIGHBOR: voxel ``round(p)``. LINEAR: trilinear splat to the 8 voxels around ``p``,
   only when all 8 are inside; MAXIMUM / LATEST with LINEAR only touch corners of weight >= 1/8.
 - MEAN: exact weighted mean (sums ``w v`` and ``w`` scattered with ``.at[].add``).
@@ -15,15 +14,10 @@ Same grid, options, pixel mask and PLUS rules as the numpy module (its :class:`G
   pixel, corner 7..0 order) that reached the maximum, as the numpy module. LATEST: the last
   contribution in that order wins: per chunk, scatter-max its order key, then every
   contribution whose key survived writes its value (one writer per voxel).
-- Frames are processed ``frames_per_chunk`` at a time in a ``lax.scan``, so device memory is
-  the frame stack (in its own dtype) + the volume buffers + one chunk's splats
-  (about ``frames_per_chunk * 8 corners * H * W * 16`` bytes for LINEAR).
+- Device memory is the frame stack (in its own dtype) + the volume buffers + one chunk's
+  splats (about ``frames_per_chunk * 8 corners * H * W * 16`` bytes for LINEAR).
 
-uint8 frames are compounded in float too: MAXIMUM and LATEST are then exactly PLUS's result,
-MEAN is the exact mean rounded to the nearest grey level, which is not PLUS's truncating
-running integer mean (within one grey level of it in most voxels; see the tests). Hole filling
-runs on the host with the numpy :func:`fill_holes`.
-Arrays are ``[nz, ny, nx]`` as in the numpy module.
+Flat volumes index ``[nz, ny, nx]`` in C order (:attr:`inrjax.grid.Grid.zyx_shape`).
 """
 
 from __future__ import annotations
@@ -34,9 +28,8 @@ from typing import Callable
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
-from inrjax.baselines.compounding import (
+from inrjax.baselines.compounding.fixed_point import (
     ACC_MAX,
     ACC_UNIT,
     FIXED_BITS,
@@ -44,15 +37,9 @@ from inrjax.baselines.compounding import (
     FIXED_ONE,
     MIN_CORNER_WEIGHT,
     PLUS_FLOOR_TOL,
-    CompoundedVolume,
-    CompoundingOptions,
-    Grid,
-    auto_grid,
-    fill_holes,
-    pixel_mask,
 )
 
-_INT32_MAX = 2**31 - 1
+INT32_MAX = 2**31 - 1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,30 +59,6 @@ class SplatSpec:
     compounding: str = "MEAN"
     fixed_point: bool = True
     frames_per_chunk: int = 4
-
-
-def index_transforms(W_T_I: np.ndarray, grid: Grid, fixed_point: bool) -> np.ndarray:
-    """``[N, 3, 4]`` pixel ``(x, y, 0, 1)`` -> continuous voxel index, rows x, y, z.
-
-    ``fixed_point``: int32 multiples of 2^-14 (PLUS ``fixed(double)``, round half even, computed
-    in float64 as the numpy module does); else float32.
-    """
-    M = np.einsum("ij,njk->nik", grid.index_T_world(), np.asarray(W_T_I, np.float64))[:, :3]
-    if not fixed_point:
-        return M.astype(np.float32)
-    Mi = np.rint(M * FIXED_ONE)
-    if np.abs(Mi).max(initial=0) > _INT32_MAX:
-        raise ValueError("compound_jax: transform out of the int32 fixed-point range (frames far from the grid?)")
-    return Mi.astype(np.int32)
-
-
-def _check_fixed_range(Mi: np.ndarray, image_shape: tuple[int, int]) -> None:
-    """int32 fixed-point positions must not overflow: ``|t| + (H-1)|m_y| + (W-1)|m_x| < 2^31``."""
-    h, w = image_shape
-    bound = np.abs(Mi[..., 3].astype(np.int64)) + (h - 1) * np.abs(Mi[..., 1].astype(np.int64))
-    bound += (w - 1) * np.abs(Mi[..., 0].astype(np.int64))
-    if bound.max(initial=0) > _INT32_MAX - FIXED_ONE:  # margin for the +1/2 of rounding
-        raise ValueError("compound_jax: pixel positions overflow int32 fixed point (frames far from the grid?)")
 
 
 def _positions(M: jnp.ndarray, px: jnp.ndarray, py: jnp.ndarray) -> jnp.ndarray:
@@ -120,8 +83,8 @@ def _nearest(p: jnp.ndarray, fixed: bool, shape_xyz) -> tuple[jnp.ndarray, jnp.n
 
 def _corners(p: jnp.ndarray, fixed: bool, shape_xyz) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """Trilinear splat of ``p [C, 3, K]``: flat index ``[C, 8, K]``, weight ``[C, 8, K]`` (float,
-    exact multiples of 2^-14 when ``fixed``) and all-8-inside ``[C, K]``; corner order
-    j = 0..7 as the numpy ``_corner_weights`` (x0y0z0, x0y0z1, x0y1z0, ...)."""
+    exact multiples of 2^-14 when ``fixed``) and all-8-inside ``[C, K]``; corner order j = 0..7
+    (x0y0z0, x0y0z1, x0y1z0, ...) as :func:`~inrjax.baselines.compounding.trilinear.corner_weights`."""
     if fixed:
         lo = jnp.right_shift(p, FIXED_BITS)
         f = p - jnp.left_shift(lo, FIXED_BITS)
@@ -173,7 +136,7 @@ def make_splat(spec: SplatSpec) -> Callable:
     """
     nx, ny, nz = spec.grid_shape
     V = nx * ny * nz
-    if V >= _INT32_MAX:
+    if V >= INT32_MAX:
         raise ValueError(f"compound_jax: grid of {V} voxels exceeds int32 indexing")
     C = int(spec.frames_per_chunk)
     linear = spec.interpolation == "LINEAR"
@@ -181,7 +144,7 @@ def make_splat(spec: SplatSpec) -> Callable:
     mode = spec.compounding
     ncorner = 8 if linear else 1
     h, w = spec.image_shape
-    if C * h * w * ncorner >= _INT32_MAX:
+    if C * h * w * ncorner >= INT32_MAX:
         raise ValueError("compound_jax: frames_per_chunk too large for int32 order keys")
     min_w = MIN_CORNER_WEIGHT  # fixed weights are exact multiples of 2^-14, so >= 1/8 is exact
 
@@ -226,7 +189,7 @@ def make_splat(spec: SplatSpec) -> Callable:
                 return (vol, acc.at[idx].set(ACC_UNIT, mode="drop"), keybuf), None
             new = gather(vol, idx, 0.0)
             cand = jnp.where((val == new) & (val > old), idx, V)  # PLUS: strictly larger only
-            keybuf = keybuf.at[cand].set(_INT32_MAX, mode="drop").at[cand].min(key, mode="drop")
+            keybuf = keybuf.at[cand].set(INT32_MAX, mode="drop").at[cand].min(key, mode="drop")
             win = jnp.where(gather(keybuf, cand, -1) == key, cand, V)  # first in order wins
             return (vol, acc.at[win].set(_acc_of_weight(wt, fixed), mode="drop"), keybuf), None
         # LATEST: the last contribution in processing order wins
@@ -261,67 +224,4 @@ def make_splat(spec: SplatSpec) -> Callable:
     return splat
 
 
-_make_splat_cached = functools.lru_cache(maxsize=32)(make_splat)
-
-
-def compound_jax(
-    frames: np.ndarray,
-    W_T_I: np.ndarray,
-    valid: np.ndarray | None = None,
-    options: CompoundingOptions = CompoundingOptions(),
-    grid: Grid | None = None,
-    *,
-    frames_per_chunk: int | None = None,
-) -> CompoundedVolume:
-    """Reconstruct a volume from tracked frames on the JAX default device.
-
-    Same arguments and result as :func:`inrjax.baselines.compounding.compound` on float frames.
-
-    Args:
-      frames: ``[N, H, W]`` float (or uint8: see the module note on MEAN); may be a device array.
-      W_T_I: ``[N, 4, 4]`` image pixel ``(x, y, 0, 1)`` -> world mm.
-      valid: ``[N]`` bool; invalid frames are skipped (default: all valid).
-      options: reconstruction settings; ``fill_holes`` runs on the host.
-      grid: output grid; default :func:`auto_grid`.
-      frames_per_chunk: frames per ``lax.scan`` step (device memory vs. step count); default
-        1 on the CPU (fastest there: one frame's splats stay in cache), 8 on accelerators.
-    Returns:
-      :class:`CompoundedVolume`: volume ``[nz, ny, nx]`` float32 for float frames, else the
-      frames' integer dtype (MEAN rounded half up, clipped to its range); accumulation uint16.
-    """
-    n_frames, h, w = frames.shape
-    W_T_I = np.asarray(W_T_I, np.float64)
-    valid = np.ones(n_frames, bool) if valid is None else np.asarray(valid, bool)
-    use = valid & (np.arange(n_frames) % options.skip_interval == 0)
-    grid = grid or auto_grid(W_T_I, use, (h, w), options)
-    M = index_transforms(W_T_I, grid, options.fixed_point)
-    if options.fixed_point:
-        _check_fixed_range(M, (h, w))
-    ys, xs = np.nonzero(pixel_mask((h, w), options))  # raster order = PLUS processing order
-    if frames_per_chunk is None:
-        frames_per_chunk = 1 if jax.default_backend() == "cpu" else 8
-    spec = SplatSpec(
-        grid_shape=tuple(int(v) for v in grid.shape),
-        image_shape=(int(h), int(w)),
-        interpolation=options.interpolation,
-        compounding=options.compounding,
-        fixed_point=bool(options.fixed_point),
-        frames_per_chunk=max(1, min(int(frames_per_chunk), n_frames)),
-    )
-    thr = -np.inf if options.pixel_rejection_threshold is None else float(options.pixel_rejection_threshold)
-    vol, acc = _make_splat_cached(spec)(
-        frames, jnp.asarray(M), jnp.asarray(use), jnp.asarray(xs, jnp.int32), jnp.asarray(ys, jnp.int32), thr
-    )
-    vol = np.asarray(vol).reshape(grid.array_shape)
-    accumulation = np.asarray(acc).astype(np.uint16).reshape(grid.array_shape)
-    dtype = np.dtype(frames.dtype)
-    if np.issubdtype(dtype, np.integer):
-        info = np.iinfo(dtype)
-        if options.compounding == "MEAN":
-            vol = np.floor(vol.astype(np.float64) + 0.5)  # nearest grey level, ties up
-        volume = np.clip(vol, info.min, info.max).astype(dtype)
-    else:
-        volume = vol.astype(np.float32)
-    if options.fill_holes and options.hole_filling:
-        volume = fill_holes(volume, accumulation, options.hole_filling)
-    return CompoundedVolume(volume, accumulation, grid)
+make_splat_cached = functools.lru_cache(maxsize=32)(make_splat)

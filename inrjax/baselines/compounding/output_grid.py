@@ -1,4 +1,7 @@
-"""PLUS's automatic output grid (``OutputOrigin``/``OutputExtent`` fitted to a sweep).
+"""The output grid of a reconstruction: PLUS's ``OutputOrigin``/``OutputExtent``, set or fitted.
+
+:func:`auto_grid` is the grid PLUS uses; when the options leave it open it is fitted to
+the sweep (:func:`plus_output_grid`) as follows.
 
 Follows ``vtkIGSIOVolumeReconstructor::AddImageToExtent`` and ``SetOutputExtentFromFrameList``
 (IGSIO ``Source/VolumeReconstruction/vtkIGSIOVolumeReconstructor.cxx`` at 80beeb26 and 4b18f3f0;
@@ -33,6 +36,9 @@ import math
 from typing import Literal, Sequence
 
 import numpy as np
+
+from inrjax.baselines.compounding.options import CompoundingOptions
+from inrjax.grid import Grid
 
 ExtentRule = Literal["legacy", "current"]
 
@@ -110,3 +116,32 @@ def plus_output_grid(
             origin.append(o)
             dims.append(int(math.ceil((mx - o) / s)) + 1)
     return (origin[0], origin[1], origin[2]), (dims[0], dims[1], dims[2])
+
+
+def auto_grid(
+    W_T_I: np.ndarray, valid: np.ndarray, image_shape: tuple[int, int], opts: CompoundingOptions
+) -> Grid:
+    """The output grid PLUS would use (``OutputOrigin``/``OutputExtent`` if set, else fitted).
+
+    Fitted by :func:`plus_output_grid` (PLUS's
+    ``SetOutputExtentFromFrameList``): bounding box of the clipped image corners of the valid
+    frames; the fan mask does not enter. ``extent_rule="legacy"``: origin = box minimum,
+    ``dims = trunc(size / spacing) + 1`` (the build of the reference volumes in
+    ``shared/data/plus``, grid checked against them); ``"current"``: origin floored to a
+    multiple of the spacing, ``dims = ceil((max - origin) / spacing) + 1``.
+
+    Args:
+      W_T_I: ``[N, 4, 4]`` image pixel -> world mm. valid: ``[N]`` bool.
+      image_shape: ``(H, W)`` pixels.
+    """
+    spacing = tuple(float(s) for s in opts.output_spacing)
+    if opts.output_origin is not None and opts.output_extent is not None:
+        e = opts.output_extent
+        # A nonzero extent start shifts voxel 0; store the grid from its first voxel.
+        origin = tuple(o + e[2 * a] * s for a, (o, s) in enumerate(zip(opts.output_origin, spacing)))
+        shape = tuple(e[2 * a + 1] - e[2 * a] + 1 for a in range(3))
+        return Grid(origin_mm=origin, spacing_mm=spacing, shape=shape)
+    origin, dims = plus_output_grid(
+        W_T_I, valid, image_shape, spacing, opts.clip_rectangle_origin, opts.clip_rectangle_size, opts.extent_rule
+    )
+    return Grid(origin_mm=origin, spacing_mm=spacing, shape=dims)

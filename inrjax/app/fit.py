@@ -1,0 +1,72 @@
+"""The fit stage as the run calls it: the compiled fit from the configs, its checkpoint store,
+and ``seeds`` fits vmapped in one program."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inrjax.app.config import Config
+from inrjax.inr.data import FitData, stack_fit_data
+from inrjax.inr.loop import run_fit
+from inrjax.inr.motion import MotionConfig
+from inrjax.inr.train import Fit, FitState, Hyper, make_fit
+from inrjax.io.checkpoints import CheckpointStore
+from inrjax.types import Sweep
+
+
+def build_fit(cfg: Config, sweep: Sweep, data: FitData, motion: MotionConfig | None) -> Fit:
+    """The compiled fit of ``cfg.inr`` and ``cfg.train`` for ``sweep`` (``motion``: ``breathing=motion``'s
+    correction as it starts, else None)."""
+    model = dataclasses.replace(cfg.inr, num_classes=sweep.num_classes)
+    # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
+    # (same loss, ~2/3 of the work for a convex probe).
+    return make_fit(model, cfg.train, sweep.num_frames, sweep.image_shape,
+                    pixels_per_slice=int(data.num_pixels) if cfg.train.batch == "slice" else None, motion=motion)
+
+
+def fingerprint(cfg: Config, sweep: Sweep, motion: MotionConfig | None) -> dict[str, Any]:
+    """What a checkpoint must match to be resumed: model, schedule, seed and data identity
+    (and, for ``breathing=motion``, the correction's settings as the fit starts: its params are in
+    the state)."""
+    h = hashlib.sha256()
+    for a in (sweep.frames, sweep.labels, sweep.W_T_I):
+        h.update(np.ascontiguousarray(a).tobytes())
+    out = {"inr": dataclasses.asdict(cfg.inr), "train": dataclasses.asdict(cfg.train), "seed": cfg.seed,
+           "seeds": cfg.seeds, "data": dataclasses.asdict(cfg.data), "data_sha256": h.hexdigest()}
+    if motion is not None:
+        out["breathing"] = dataclasses.asdict(cfg.breathing)
+        out["motion"] = dataclasses.asdict(motion)
+    return out
+
+
+def checkpoint_store(cfg: Config, out: Path, sweep: Sweep, motion: MotionConfig | None) -> CheckpointStore | None:
+    """The store the fit saves to (``resume_from``'s when resuming), or None with ``checkpoint=false``."""
+    if not cfg.checkpoint:
+        return None
+    directory = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
+    return CheckpointStore(directory, fingerprint(cfg, sweep, motion), every=cfg.train.checkpoint_every)
+
+
+def fit_seeds(cfg: Config, fit: Fit, data: FitData, motion: MotionConfig | None,
+              store: CheckpointStore | None) -> tuple[list[FitState], list[dict[str, Any]]]:
+    """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...), vmapped in one job.
+
+    Returns one :class:`FitState` per seed and the (seed-mean) chunk history.
+    """
+    seeds = cfg.seeds
+    keys = [jax.random.fold_in(jax.random.PRNGKey(cfg.seed + s), 0) for s in range(seeds)]
+    hyper = Hyper.from_config(cfg.train, motion)
+    run = dict(checkpoints=store, progress=cfg.progress)
+    if seeds == 1:
+        state, history = run_fit(fit, data, keys[0], hyper, **run)
+        return [state], history
+    stacked = jax.tree.map(lambda x: jnp.stack([x] * seeds), hyper)
+    state, history = run_fit(fit, stack_fit_data([data] * seeds), jnp.stack(keys), stacked, cohort=True, **run)
+    return [jax.tree.map(lambda x, i=i: x[i], state) for i in range(seeds)], history

@@ -1,0 +1,180 @@
+"""The main job as a sequence of stage calls: sweep -> frames -> fit -> sampled volumes -> meshes -> metrics.
+
+``run(cfg, out_dir)`` is what the command line calls; tests call it directly. The config is
+resolved before it starts and written once; what the run estimates goes to ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from inrjax.app.config import Config, as_dict
+from inrjax.app.fit import build_fit, checkpoint_store, fit_seeds
+from inrjax.baselines.labels import compounded_probability
+from inrjax.breathing.selection import breathing_state, holdout_mask, quality_check, select_training_frames
+from inrjax.data import calibration
+from inrjax.data.source import load_data
+from inrjax.inr.data import bounding_box_mm, make_fit_data
+from inrjax.inr.diagnostics import label_head_check, motion_metrics
+from inrjax.inr.motion import corrected_poses
+from inrjax.inr.motion_start import starting_motion
+from inrjax.io import figures, writers
+from inrjax.io.results import environment, write_json
+from inrjax.mesh.extract import extract_mesh
+from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
+from inrjax.metrics.scoring import score_methods
+from inrjax.metrics.seeds import seed_summary
+from inrjax.metrics.truth import truth_max_diameter, truth_probability
+from inrjax.sampling.coverage import coverage_mask
+from inrjax.sampling.fields import sample_seeds
+from inrjax.sampling.grid import Grid
+from inrjax.types import Sweep, Truth
+
+
+class RunRefusedError(RuntimeError):
+    """The run would overwrite a finished run, or resume from nothing; nothing was written."""
+
+
+class LabelCollapsedError(RuntimeError):
+    """The label head never left the class prior; the run's outputs are written, its exit is non-zero."""
+
+
+def check_output_dir(cfg: Config, out: Path) -> None:
+    """Refuse, before any work, an output folder holding a finished run (without ``overwrite``) and a
+    ``resume_from`` that holds no checkpoints (it would train from scratch and look like a resume)."""
+    if (out / "metrics.json").exists() and not cfg.overwrite:
+        raise RunRefusedError(f"{out} already holds a finished run (metrics.json); use another output folder, "
+                              "or overwrite=true to replace it")
+    if cfg.resume_from is not None:
+        ckpt = Path(cfg.resume_from) / "checkpoints"
+        if not Path(cfg.resume_from).is_dir():
+            raise RunRefusedError(f"resume_from={cfg.resume_from}: no such run folder")
+        if not (ckpt / "fingerprint.json").is_file():
+            raise RunRefusedError(f"resume_from={cfg.resume_from}: holds no checkpoints ({ckpt}/fingerprint.json "
+                                  "is missing), so there is nothing to resume")
+
+
+def load_sweep(cfg: Config) -> tuple[Sweep, Truth]:
+    """The data stage: a file or the analytic tube, or (``data=sim``) the simulated robot."""
+    if cfg.data.kind == "sim":
+        from inrjax.app.simulate import simulate
+
+        return simulate(cfg.volunteer, cfg.sim, cfg.cache_dir)
+    return load_data(cfg.data)
+
+
+def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
+    """Run the main job and write its outputs into ``out_dir``; returns the metrics.
+
+    Nothing is written until the inputs have loaded.
+
+    Raises:
+      RunRefusedError: ``out_dir`` holds a finished run, or ``resume_from`` holds no checkpoints.
+      LabelCollapsedError: after writing every output, when the label head collapsed and
+        ``allow_label_collapse`` is off.
+    """
+    out = Path(out_dir)
+    check_output_dir(cfg, out)
+    t_start = time.perf_counter()
+    sweep, truth = load_sweep(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "config.json", as_dict(cfg))
+    write_json(out / "env.json", environment())
+    if cfg.data.kind == "sim" and cfg.data.save_sweep:
+        from inrjax.data.sweeps import save_sweep
+
+        save_sweep(sweep, out / "sweep.npz")  # reusable with data=npz data.path=...
+
+    # Frames: hold-out, breathing filter, stride, segmentation QC.
+    held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
+    train_mask = select_training_frames(cfg.breathing, sweep, held)
+    labels, semantic_weight, qc_info = quality_check(cfg.qc, sweep, train_mask)
+    writers.write_selection(out / "selection.npz", sweep, train_mask, held, semantic_weight)
+    train_sweep = sweep.replace(labels=labels)
+    breath = breathing_state(cfg.breathing, sweep)
+    motion, motion_start = (None, {}) if breath is None else starting_motion(
+        cfg.motion, train_sweep, breath, train_mask, truth.motion_w)
+
+    # Fit.
+    data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
+    fit = build_fit(cfg, sweep, data, motion)
+    store = checkpoint_store(cfg, out, sweep, motion)
+    t0 = time.perf_counter()
+    states, history = fit_seeds(cfg, fit, data, motion, store)
+    metrics: dict[str, Any] = {
+        "frames": sweep.num_frames, "train_frames": int(train_mask.sum()), "fit_seconds": time.perf_counter() - t0,
+        "final_loss": history[-1]["loss"] if history else None,
+        "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
+    }
+    if store is not None and store.restored_step:  # fit_seconds then leaves out the chunks before
+        metrics.update(resumed_from=str(store.directory), resumed_after_chunk=store.restored_step)
+    if cfg.train.keep != "last":  # which epoch's (or step's) parameters the field is, seed 0's
+        kept_step = int(states[0].kept_step)
+        metrics.update(kept_loss=float(states[0].kept_loss),
+                       **({"kept_epoch": kept_step // sweep.num_frames} if cfg.train.batch == "slice"
+                          else {"kept_step": kept_step}))
+    fan = calibration.fan_mask(sweep.geometry)
+    metrics.update(label_head_check(history, labels, train_mask, semantic_weight, fan))
+    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
+    if breath is not None:
+        metrics.update(motion_metrics(states, breath, train_mask, truth.motion_w))
+    metrics.update(motion_start)
+
+    # Sample: the canonical (exhale) field is supported where the corrected frames lie (seed 0's
+    # correction); compounding of the same frames uses the same corrected poses.
+    ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].kept_params)
+    lo, hi = bounding_box_mm(ref_W_T_I[train_mask], fan)
+    grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
+    covered = coverage_mask(ref_W_T_I[train_mask], fan, grid)
+    intensity, fgs = sample_seeds(cfg.sampling, fit.apply, states, grid, covered)
+    volumes = dict(nifti=cfg.sampling.write_nifti, mha=cfg.sampling.write_mha)
+    writers.write_volumes(out, grid, **volumes, intensity=intensity, label_prob=fgs[0], coverage=covered)
+    metrics["grid_shape"] = list(grid.shape)
+    if truth.radius_mm is not None:
+        r = equivalent_radius_mm(fgs[0], grid.spacing_mm)
+        metrics.update(radius_true_mm=truth.radius_mm, radius_mean_mm=float(r.mean()),
+                       radius_error_mm=float(abs(r.mean() - truth.radius_mm)),
+                       radius_max_abs_error_mm=float(np.abs(r - truth.radius_mm).max()))
+
+    # Truth, baseline, meshes and scores.
+    truth_mesh, truth_diameter = None, None
+    truth_prob = truth_probability(truth, grid, covered)
+    if truth_prob is not None:
+        truth_mesh, _ = extract_mesh(cfg.mesh, truth_prob, grid, method="cubes")
+        writers.write_mesh(out / "truth_mesh", truth_mesh)
+        truth_diameter, at_end = truth_max_diameter(truth_mesh)
+        metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_imaged_at_end=at_end,
+                       truth_max_diameter_mm=truth.max_diameter_mm)
+    compounded = None
+    if cfg.baseline.enabled:
+        compounded = compounded_probability(cfg.baseline, sweep.replace(W_T_I=ref_W_T_I), labels, train_mask, grid)
+        writers.write_volumes(out, grid, **volumes, compounding_label_prob=compounded)
+    if cfg.sampling.write_npz:
+        writers.write_fields(out / "fields.npz", grid, fgs, compounded, covered)
+    scores, meshes = score_methods(cfg.mesh, cfg.metrics, grid, fgs, compounded, truth_mesh, truth_diameter,
+                                   compounding_mesh_method=cfg.baseline.mesh_method)
+    for stem, mesh in meshes.items():
+        writers.write_mesh(out / stem, mesh)
+    metrics.update(scores)
+
+    # Figures and the record.
+    if sweep.trajectory is not None:
+        figures.trajectory_figure(out / "trajectory.png", sweep.timestamps, sweep.trajectory[:, 2], train_mask,
+                                  sweep.force)
+    sections = {"truth": truth_prob} if truth_prob is not None else {}
+    sections["inr"] = fgs[0]
+    if compounded is not None:
+        sections["compounding"] = compounded
+    figures.section_figure(out / "section.png", sections, grid.spacing_mm)
+    metrics["total_seconds"] = time.perf_counter() - t_start
+    write_json(out / "metrics.json", metrics)
+    write_json(out / "history.json", history)
+    if metrics.get("label_collapsed") and not cfg.allow_label_collapse:
+        raise LabelCollapsedError(f"the label head collapsed to the class prior (label_collapsed in "
+                                  f"{out / 'metrics.json'}): no vessel was learned; try a lower train.lr, or "
+                                  "allow_label_collapse=true to accept it")
+    return metrics

@@ -1,0 +1,66 @@
+"""``data=sim``: the robotic sweep of a simulated volunteer (``sim/``), cached, with its truth.
+
+The only module of the run that imports the simulator.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from inrjax.data.cache import cache_key, cached_sweep, file_digest, source_digest
+from inrjax.types import Sweep, Truth
+
+log = logging.getLogger(__name__)
+
+
+def rollout_inputs(volunteer: dict | None, sim_cfg: dict | None):
+    """``(volunteer, RolloutConfig, key, mode)`` of the robotic sweep that :func:`simulate` runs
+    (also for tools that re-run it with its frame log: experiments.mask_error)."""
+    from sim import rollout, volunteers
+
+    v = volunteers.build(volunteer)  # parametric preset or CT label map
+    rcfg = rollout.RolloutConfig.from_dict(dict(sim_cfg or {}))
+    key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
+    mode = (dict(volunteer or {}).get("breathing") or {}).get("mode", "free")
+    return v, rcfg, key, mode
+
+
+def simulate(volunteer: dict | None, sim_cfg: dict | None, cache_dir: str | None) -> tuple[Sweep, Truth]:
+    """Simulate a sweep of ``volunteer`` with the robot loop of ``sim_cfg`` (from ``cache_dir``
+    when the same volunteer, settings and simulator source ran before).
+
+    The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
+    """
+    from sim import robot, rollout
+
+    v, rcfg, key, mode = rollout_inputs(volunteer, sim_cfg)
+
+    def roll():
+        # host loop on every backend: one compiled frame step serves any n_frames (a breath-hold
+        # scan is longer) and every volunteer; one sweep gains nothing from a whole-scan program
+        return rollout.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={"volunteer": v.name, "mode": mode},
+                                     host_loop=True)[0]
+
+    inputs = {"volunteer": volunteer, "sim": dict(sim_cfg or {})}
+    if (volunteer or {}).get("path"):  # a label map: its bytes, not just its name
+        inputs["volunteer_file"] = file_digest(volunteer["path"])
+    ckey = cache_key(inputs, source_digest(Path(rollout.__file__).parent))
+    sweep, hit = cached_sweep(cache_dir, ckey, roll)
+    if hit:
+        log.info("simulated sweep from the cache (%s)", ckey)
+    patient_T_W = np.linalg.inv(robot.W_T_PATIENT_MM)
+
+    def sdf(points_w):
+        pts = np.asarray(points_w, np.float64)
+        return v.sdf(pts @ patient_T_W[:3, :3].T + patient_T_W[:3, 3])
+
+    # sim.breathing: the anatomy moves by d(t) (0, -cc_per_ap, ap_fraction) in the patient frame
+    b = v.breath
+    w_patient = np.array([0.0, -float(b.cc_per_ap), float(b.ap_fraction)])
+    w_world = robot.W_T_PATIENT_MM[:3, :3] @ w_patient
+    return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm,
+                                   motion_w=[float(x) for x in w_world])

@@ -1,0 +1,46 @@
+"""Scoring without ground truth: the fit against the frames it never trained on."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from inrjax.data import calibration, synthetic
+from inrjax.inr.motion import corrected_poses
+from inrjax.sampling.grid import evaluate_points
+from inrjax.types import Sweep
+
+
+def evaluate_holdout(fit_apply, state, sweep: Sweep, mask: np.ndarray,
+                     breath_mm: np.ndarray | None = None) -> dict[str, float]:
+    """Intensity PSNR (peak 1) and label Dice on the held-out frames' (``mask [N]``) in-fan pixels.
+
+    ``state`` is a :class:`~inrjax.inr.train.FitState`. With a motion correction (``breath_mm``),
+    each held-out frame is first moved to the exhale reference (its residual translation is the
+    one the smoothness prior interpolated).
+    """
+    if not mask.any():
+        return {}
+    fan = calibration.fan_mask(sweep.geometry)
+    W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.kept_params)
+    pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
+    p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)
+    ip, logits = evaluate_points(fit_apply, state.kept_params, p)
+    target = sweep.frames[mask][:, fan].reshape(-1)
+    mse = float(np.mean((ip - target) ** 2))
+    lab = sweep.labels[mask][:, fan].reshape(-1) > 0
+    pred = logits.argmax(-1) > 0
+    dice = 2 * float((pred & lab).sum()) / max(float(pred.sum() + lab.sum()), 1.0)
+    return {"holdout_psnr_db": 10 * np.log10(1.0 / max(mse, 1e-12)), "holdout_dice": dice,
+            "holdout_frames": int(mask.sum())}
+
+
+def equivalent_radius_mm(fg_prob: np.ndarray, spacing_mm, axis: int = 1, level: float = 0.5,
+                         trim: float = 0.15) -> np.ndarray:
+    """``[K]`` per slice along ``axis``, the radius (mm) of the circle with the area of ``prob > level``;
+    the first and last ``trim`` fraction of slices (the sweep's ends) are dropped."""
+    from inrjax.mesh.boundary import area_radii
+
+    r = area_radii(fg_prob, spacing_mm, axis, level)
+    k = len(r)
+    lo, hi = int(trim * k), int((1 - trim) * k)
+    return r[lo:hi]
