@@ -1,14 +1,16 @@
 """The host loop of a fit: compiled chunks, checkpoints, progress bar.
 
 The device does all arithmetic inside :func:`~inrjax.inr.train.make_fit`'s
-``run_chunk``; this loop only moves a scalar or two per chunk to the host.
+``run_chunk``; this loop only moves a scalar or two per chunk to the host. It saves and resumes
+through whatever :class:`Checkpoints` store the caller passes (the job's is
+:class:`inrjax.io.checkpoints.CheckpointStore`), so ``inr/`` does not depend on ``io/``.
 """
 
 from __future__ import annotations
 
 import functools
 import time
-from typing import Any
+from typing import Any, Protocol
 
 import jax
 import numpy as np
@@ -16,7 +18,28 @@ from tqdm.auto import tqdm
 
 from inrjax.inr.data import FitData
 from inrjax.inr.train import Fit, FitState, Hyper
-from inrjax.io.checkpoints import CheckpointStore
+
+
+class Checkpoints(Protocol):
+    """What :func:`run_fit` needs of a checkpoint store.
+
+    Attributes:
+      every: save after every ``every``-th chunk (and always after the last).
+      directory: where the checkpoints live (named in error messages).
+    """
+
+    every: int
+    directory: Any
+
+    def all_steps(self) -> list[int]:
+        """The saved chunk indices, ascending."""
+
+    def restore_latest(self, like: FitState) -> tuple[int, FitState, list[dict[str, float]]] | None:
+        """``(chunk index, state in the structure of like, history so far)`` of the newest usable
+        checkpoint, or None when there is none."""
+
+    def save(self, step: int, state: FitState, history: list[dict[str, float]]) -> Any:
+        """Save ``state`` and the per-chunk ``history`` as chunk index ``step``."""
 
 
 # The loss terms of the fit's two heads, as the chunk metrics name them.
@@ -29,7 +52,7 @@ class NonFiniteLossError(FloatingPointError):
 
 
 def check_finite_losses(metrics: dict[str, Any], chunk: int, num_chunks: int, steps_per_chunk: int,
-                        checkpoints: CheckpointStore | None) -> None:
+                        checkpoints: Checkpoints | None) -> None:
     """Raise :class:`NonFiniteLossError` if a chunk's mean loss (``[]``, or ``[V]`` for a cohort) is
     not finite, naming the heads (intensity, label) whose loss is not."""
     total = np.atleast_1d(np.asarray(metrics["loss"], np.float64))
@@ -70,7 +93,7 @@ def run_fit(
     hyper: Hyper,
     *,
     cohort: bool = False,
-    checkpoints: CheckpointStore | None = None,
+    checkpoints: Checkpoints | None = None,
     progress: bool = True,
     stop_after_chunks: int | None = None,
     on_checkpoint=None,
@@ -83,7 +106,7 @@ def run_fit(
       data: one sweep's :class:`FitData`, or a stacked cohort with ``cohort=True``.
       key: the fit's root key (``[V]`` keys for a cohort).
       hyper: continuous knobs (``[V]``-batched for a cohort).
-      checkpoints: resume from and save to this store.
+      checkpoints: resume from and save to this store (None: no checkpoints).
       progress: draw a progress bar (epoch, loss, samples/s).
       stop_after_chunks: stop early after this many chunks in total (for tests).
       on_checkpoint: callback ``(chunk_index)`` after each save (for tests).

@@ -89,7 +89,8 @@ def _first_mismatch(kind: str, want: dict[str, str], got: dict[str, str]) -> str
 
 
 class CheckpointStore:
-    """Save/restore :class:`~inrjax.inr.train.FitState` pytrees by chunk index.
+    """Save/restore :class:`~inrjax.inr.train.FitState` pytrees by chunk index (the store
+    :func:`inrjax.inr.loop.run_fit` takes: :class:`inrjax.inr.loop.Checkpoints`).
 
     Args:
       directory: where checkpoints live (created).

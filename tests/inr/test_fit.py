@@ -10,6 +10,7 @@ import pytest
 
 from inrjax.data.synthetic import default_geometry, tube_sweep
 from inrjax.inr import train as train_lib
+from inrjax.inr.batching import off_plane
 from inrjax.inr.data import make_fit_data, stack_fit_data
 from inrjax.inr.loop import run_fit
 from inrjax.inr.siren import ModelConfig
@@ -94,14 +95,14 @@ def test_off_plane_offsets_lie_along_the_normal_within_the_slab():
     T = jnp.asarray(sweep.W_T_I, jnp.float32)
     T = T.at[:, :3, 2].multiply(7.0)  # a calibration that scales the out-of-plane column
     world = jnp.asarray(np.random.default_rng(0).normal(size=(5, 4000, 3)) * 30, jnp.float32)
-    moved = train_lib.off_plane(T[:, None], world, jax.random.PRNGKey(1), 4.0)
+    moved = off_plane(T[:, None], world, jax.random.PRNGKey(1), 4.0)
     d = np.asarray(moved - world, np.float64)
     normal = np.asarray(sweep.W_T_I[:, :3, 2])[:, None, :]  # unit: the tube sweep's frames are rigid
     e = (d * normal).sum(-1)
     np.testing.assert_allclose(np.linalg.norm(d - e[..., None] * normal, axis=-1), 0.0, atol=1e-4)
     assert np.abs(e).max() <= 2.0 + 1e-5
     assert abs(e.mean()) < 0.05 and np.std(e) == pytest.approx(4.0 / np.sqrt(12.0), rel=0.03)  # uniform
-    assert train_lib.off_plane(T[:, None], world, jax.random.PRNGKey(1), 0.0) is world
+    assert off_plane(T[:, None], world, jax.random.PRNGKey(1), 0.0) is world
 
 
 def test_bad_schedule_is_refused():
