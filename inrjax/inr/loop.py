@@ -39,7 +39,8 @@ class Checkpoints(Protocol):
         checkpoint, or None when there is none."""
 
     def save(self, step: int, state: FitState, history: list[dict[str, float]]) -> Any:
-        """Save ``state`` and the per-chunk ``history`` as chunk index ``step``."""
+        """Save ``state`` and the per-chunk ``history`` as chunk index ``step``. The loop donates
+        ``state``'s buffers to the next chunk: copy what is kept (e.g. ``jax.device_get``)."""
 
 
 # The loss terms of the fit's two heads, as the chunk metrics name them.
