@@ -94,6 +94,8 @@ def schema_of(cls: type) -> type:
     fields = []
     for f in dataclasses.fields(cls):
         kind = hints[f.name]
+        if typing.get_origin(kind) is typing.Literal:  # OmegaConf has no Literal: the dataclass checks the value
+            kind = type(typing.get_args(kind)[0])
         if cls is Config and f.name in GROUPS:
             kind = schema_of(GROUPS[f.name])
             fields.append((f.name, kind, dataclasses.field(default_factory=kind)))
