@@ -19,8 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from sim import breathing as br
-from sim import phantom as ph
-from sim import ultrasound as us
+from sim.anatomy import phantom_sample as ps
+from sim.anatomy import presets
+from sim.imaging import ultrasound as us
 
 
 def sweep_fn(cfg: us.UltrasoundConfig, n: int):
@@ -28,8 +29,8 @@ def sweep_fn(cfg: us.UltrasoundConfig, n: int):
     frame = functools.partial(us.simulate_frame, cfg=cfg)
 
     def sweep(vol, breath, key):
-        c = ph.aorta_centreline(vol, n)
-        poses = jax.vmap(lambda p: us.probe_pose_down(p[0], p[1], ph.skin_z(vol, p[0], p[1])))(c)
+        c = vol.aorta_centreline(n)
+        poses = jax.vmap(lambda p: us.probe_pose_down(p[0], p[1], vol.skin_z(p[0], p[1])))(c)
         t = jnp.arange(n) * 0.1
         keys = jax.random.split(key, n)
         return jax.lax.map(lambda a: frame(vol, breath, *a), (poses, t, keys))
@@ -59,7 +60,7 @@ def main() -> None:
     cfg = us.UltrasoundConfig(width_px=a.size, height_px=a.size, sdf_segments=a.sdf_segments)
     print(f"device: {jax.devices()[0]}  image {a.size}x{a.size}, {cfg.n_lines} lines x {cfg.n_samples} samples, "
           f"sdf segments {cfg.sdf_segments or 'all'}")
-    vol, breath = ph.v1().build()
+    vol, breath = presets.v1().build()
     sweep = jax.jit(sweep_fn(cfg, a.frames))
     key = jax.random.PRNGKey(0)
     dt = timeit(sweep, vol, breath, key, repeats=a.repeats)
@@ -67,8 +68,8 @@ def main() -> None:
 
     V = a.volunteers
     keys = jax.random.split(jax.random.PRNGKey(1), V)
-    vols = jax.vmap(ph.sample_volunteer, in_axes=(0, None))(keys, ph.v1().anatomy)
-    breaths = jax.vmap(br.sample_breathing, in_axes=(0, None))(keys, ph.v1().breathing)
+    vols = jax.vmap(ps.sample_volunteer, in_axes=(0, None))(keys, presets.v1().anatomy)
+    breaths = jax.vmap(br.sample_breathing, in_axes=(0, None))(keys, presets.v1().breathing)
     vsweep = jax.jit(jax.vmap(sweep_fn(cfg, a.frames)))
     dtv = timeit(vsweep, vols, breaths, keys, repeats=a.repeats)
     print(f"{V} volunteers: {V * a.frames / dtv:8.1f} frames/s ({V * a.frames} frames in {dtv:.3f} s), "

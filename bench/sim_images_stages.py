@@ -26,8 +26,9 @@ import jax
 import jax.numpy as jnp
 
 from sim import breathing as br
-from sim import phantom as ph
-from sim import ultrasound as us
+from sim.anatomy import phantom_sample as ps
+from sim.anatomy import presets
+from sim.imaging import ultrasound as us
 from sim_images import timeit  # bench/ is the script's directory
 
 
@@ -59,10 +60,10 @@ def main() -> None:
     print(f"device: {jax.devices()[0]}  image {a.size}x{a.size}, {cfg.n_lines} lines x {cfg.n_samples} samples")
     V = a.volunteers
     keys = jax.random.split(jax.random.PRNGKey(1), V)
-    vols = jax.vmap(ph.sample_volunteer, in_axes=(0, None))(keys, ph.v1().anatomy)
-    breaths = jax.vmap(br.sample_breathing, in_axes=(0, None))(keys, ph.v1().breathing)
-    c = jax.vmap(lambda v: ph.aorta_centreline(v, 8)[4])(vols)
-    poses = jax.vmap(lambda v, p: us.probe_pose_down(p[0], p[1], ph.skin_z(v, p[0], p[1])))(vols, c)
+    vols = jax.vmap(ps.sample_volunteer, in_axes=(0, None))(keys, presets.v1().anatomy)
+    breaths = jax.vmap(br.sample_breathing, in_axes=(0, None))(keys, presets.v1().breathing)
+    c = jax.vmap(lambda v: v.aorta_centreline(8)[4])(vols)
+    poses = jax.vmap(lambda v, p: us.probe_pose_down(p[0], p[1], v.skin_z(p[0], p[1])))(vols, c)
     ts = jnp.full((V,), 1.3)
     polars = jax.random.uniform(jax.random.PRNGKey(2), (V, cfg.n_lines, cfg.n_samples))
     batched = (vols, breaths, poses, ts, keys, polars)

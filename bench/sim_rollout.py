@@ -33,8 +33,10 @@ import jax.numpy as jnp
 from omegaconf import OmegaConf
 
 from sim import breathing as br
-from sim import phantom as ph
-from sim import rollout as ro
+from sim.anatomy import phantom_sample as ps
+from sim.anatomy import presets
+from sim.robot import config as rc
+from sim.robot import loop
 
 
 def _one_program(rollout, keys, vols, breaths):
@@ -66,12 +68,12 @@ def _host_loop(rollout, keys, vols, breaths):
     jax.block_until_ready(carry)
     t_compile = time.perf_counter() - t
     t = time.perf_counter()
-    logs = ro.run_frames(frame_c, vols, breaths, axes, carry, frame_keys)
+    logs = loop.run_frames(frame_c, vols, breaths, axes, carry, frame_keys)
     jax.block_until_ready(logs.t_s)
     return t_compile, time.perf_counter() - t
 
 
-def rollout_iters(cfg: ro.RolloutConfig) -> str:
+def rollout_iters(cfg: rc.RolloutConfig) -> str:
     return f"{cfg.solver_iterations or 'mjcf'}/{cfg.ls_iterations or 'mjcf'}"
 
 
@@ -99,15 +101,15 @@ def main() -> None:
         d["solver_iterations"] = a.solver_iterations
     if a.ls_iterations is not None:
         d["ls_iterations"] = a.ls_iterations
-    preset = ph.v1()
+    preset = presets.v1()
     results = []
     for dt, nv in itertools.product(a.timesteps, a.volunteers):
         if dt is not None:
             d["timestep_s"] = dt
-        cfg = ro.RolloutConfig.from_dict(d)
-        rollout = ro.make_rollout(cfg, ro.load_robot(cfg))
+        cfg = rc.RolloutConfig.from_dict(d)
+        rollout = loop.make_rollout(cfg, rc.load_robot(cfg))
         keys = jax.random.split(jax.random.PRNGKey(0), nv)
-        vols = jax.vmap(lambda k: ph.sample_volunteer(jax.random.fold_in(k, 0), preset.anatomy))(keys)
+        vols = jax.vmap(lambda k: ps.sample_volunteer(jax.random.fold_in(k, 0), preset.anatomy))(keys)
         breaths = jax.vmap(lambda k: br.sample_breathing(jax.random.fold_in(k, 1), preset.breathing))(keys)
         t_compile, wall = (_host_loop if host_loop else _one_program)(rollout, keys, vols, breaths)
         sim_s = a.frames / cfg.frame_rate_hz

@@ -25,11 +25,11 @@ from inrjax.pipeline import rollout_inputs
 
 def frame_areas(job: Path) -> tuple[np.ndarray, np.ndarray]:
     """``(mask_px [N], true_px [N])``: aorta pixels of each kept frame's mask and true label."""
-    from sim import rollout
+    from sim.robot import rollout as ro
 
     cfg = to_typed(json.loads((job / "config.json").read_text()))
     v, rcfg, key, _ = rollout_inputs(cfg)
-    _, logs = rollout.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={}, host_loop=True)
+    _, logs = ro.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={}, host_loop=True)
     keep = np.asarray(logs.keep, bool)
     mask, label = np.asarray(logs.mask)[keep] > 0, np.asarray(logs.label)[keep] > 0
     return mask.reshape(len(mask), -1).sum(1).astype(float), label.reshape(len(label), -1).sum(1).astype(float)

@@ -79,10 +79,12 @@ def load_data(cfg: Config) -> tuple[Sweep, Truth]:
 def rollout_inputs(cfg: Config):
     """``(volunteer, RolloutConfig, key, mode)`` of the robotic sweep that :func:`simulate`
     runs for ``cfg`` (also for tools that re-run it with its frame log: experiments.mask_error)."""
-    from sim import rollout, volunteers
+    from inrjax.metrics.diameter import max_diameter
+    from sim.anatomy import volunteers
+    from sim.robot.config import RolloutConfig
 
-    v = volunteers.build(cfg.volunteer)  # parametric preset or CT label map
-    rcfg = rollout.RolloutConfig.from_dict(dict(cfg.sim or {}))
+    v = volunteers.build(cfg.volunteer, measure=max_diameter)  # parametric preset or CT label map
+    rcfg = RolloutConfig.from_dict(dict(cfg.sim or {}))
     key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
     mode = (dict(cfg.volunteer or {}).get("breathing") or {}).get("mode", "free")
     return v, rcfg, key, mode
@@ -93,7 +95,9 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    from sim import robot, rollout
+    import sim
+    from sim.robot import model as robot
+    from sim.robot import rollout
 
     v, rcfg, key, mode = rollout_inputs(cfg)
     sim_cfg = dict(cfg.sim or {})
@@ -109,7 +113,7 @@ def simulate(cfg: Config) -> tuple[Sweep, Truth]:
     inputs = {"volunteer": cfg.volunteer, "sim": sim_cfg}
     if (cfg.volunteer or {}).get("path"):  # a label map: its bytes, not just its name
         inputs["volunteer_file"] = file_digest(cfg.volunteer["path"])
-    ckey = cache_key(inputs, source_digest(Path(rollout.__file__).parent))
+    ckey = cache_key(inputs, source_digest(Path(sim.__file__).parent))
     sweep, hit = cached_sweep(cfg.cache_dir, ckey, roll)
     if hit:
         log.info("simulated sweep from the cache (%s)", ckey)

@@ -20,20 +20,24 @@ CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="sim_main")
 def main(cfg: DictConfig) -> None:
-    from sim import rollout, volunteers
+    # the composition root: the pipeline's aorta measure builds a label-map volunteer
+    from inrjax.metrics.diameter import max_diameter
+    from sim.anatomy import volunteers
+    from sim.robot import outputs, rollout
+    from sim.robot.config import RolloutConfig
 
     if cfg.mode not in ("free", "breath_hold"):
         raise ValueError(f"mode must be 'free' or 'breath_hold', got {cfg.mode!r}")
     vol_cfg = OmegaConf.to_container(cfg.volunteer, resolve=True)
     vol_cfg["breathing"] = dict(vol_cfg.get("breathing") or {}, mode=cfg.mode)
-    v = volunteers.build(vol_cfg)  # parametric preset or CT label map (volunteer=from_labelmap)
-    rcfg = rollout.RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim, resolve=True))
+    v = volunteers.build(vol_cfg, measure=max_diameter)  # parametric preset or CT label map (volunteer=from_labelmap)
+    rcfg = RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim, resolve=True))
     key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(v.seed), 2), cfg.seed)
     sweep, logs = rollout.rollout_sweep(rcfg, v.vol, v.breath, key,
                                         metadata={"volunteer": v.name, "mode": cfg.mode})
     out = Path(HydraConfig.get().runtime.output_dir)
-    paths = rollout.save_outputs(out, sweep, logs, v.vol)
-    summary = rollout.summarize(logs)
+    paths = outputs.save_outputs(out, sweep, logs, v.vol)
+    summary = outputs.summarize(logs)
     print(f"sim: {v.name} {cfg.mode}, segmenter {rcfg.segmenter_name}: {sweep.num_frames} frames kept -> {out}")
     for k, v in summary.items():
         print(f"  {k:<28} {v:.4g}" if isinstance(v, float) else f"  {k:<28} {v}")

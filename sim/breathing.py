@@ -68,18 +68,7 @@ class BreathingConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "BreathingConfig":
         """Build from plain YAML keys; a scalar for a range field means ``(v, v)``."""
-        return cls(**{k: _as_field(cls, k, v) for k, v in d.items()})
-
-
-def _as_field(cls, name: str, value):
-    """Coerce a YAML value to the type of dataclass field ``name`` (ranges become tuples)."""
-    default = next(f.default for f in dataclasses.fields(cls) if f.name == name)
-    if isinstance(default, tuple):
-        if isinstance(value, (int, float)):
-            return (float(value), float(value))
-        lo, hi = value
-        return (float(lo), float(hi))
-    return value
+        return cls(**{k: knobs_lib.as_field(cls, k, v) for k, v in d.items()})
 
 
 @flax.struct.dataclass

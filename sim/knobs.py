@@ -1,5 +1,6 @@
-"""Split a sampling config into static shape fields and traced knobs (shared by phantom and
-breathing): only the shape fields recompile; ranges and probabilities enter as arrays."""
+"""Sampling configs shared by the phantom and the breathing: split into static shape fields and
+traced knobs (only the shape fields recompile; ranges and probabilities enter as arrays), and
+read from YAML."""
 
 from __future__ import annotations
 
@@ -21,3 +22,14 @@ def split(cfg, shape_fields: tuple[str, ...]) -> tuple[dict, tuple]:
 def join(knobs: dict, shape_fields: tuple[str, ...], shape: tuple) -> types.SimpleNamespace:
     """The config again, as attributes, inside the traced sampler."""
     return types.SimpleNamespace(**knobs, **dict(zip(shape_fields, shape)))
+
+
+def as_field(cls, name: str, value):
+    """Coerce a YAML value to the type of dataclass field ``name`` (ranges become tuples)."""
+    default = next(f.default for f in dataclasses.fields(cls) if f.name == name)
+    if isinstance(default, tuple):
+        if isinstance(value, (int, float)):
+            return (float(value), float(value))
+        lo, hi = value
+        return (float(lo), float(hi))
+    return value

@@ -89,13 +89,14 @@ def test_slurm_launcher_composes():
 @pytest.mark.parametrize("volunteer", ["v1", "v2", "random"])
 @pytest.mark.parametrize("mode", ["free", "breath_hold"])
 def test_sim_main_config_composes(volunteer, mode):
-    from sim import phantom, rollout
+    from sim.anatomy import presets
+    from sim.robot import config as rc
 
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = compose(config_name="sim_main", overrides=[f"volunteer={volunteer}", f"mode={mode}"])
     from omegaconf import OmegaConf
 
-    preset = phantom.Preset.from_dict(OmegaConf.to_container(cfg.volunteer))
+    preset = presets.Preset.from_dict(OmegaConf.to_container(cfg.volunteer))
     assert preset.name == volunteer
-    rcfg = rollout.RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim))
+    rcfg = rc.RolloutConfig.from_dict(OmegaConf.to_container(cfg.sim))
     assert rcfg.impedance.force_n == 5.0 and rcfg.impedance.k_axis == 200.0  # the paper's contact

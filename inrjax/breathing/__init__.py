@@ -9,9 +9,9 @@ from inrjax.breathing.phase import (
     exhale_minima,
     phase_mask,
 )
-from inrjax.breathing.qc import QCError, QCResult, clean_labels, largest_component, segmentation_qc
+from inrjax.breathing.qc import QCError, QCResult, clean_labels, segmentation_qc
 
 __all__ = [
     "BreathingPhaseError", "NoExhaleMinimaError", "breathing_state_mm", "button_mask", "exhale_mask", "exhale_minima",
-    "phase_mask", "QCError", "QCResult", "clean_labels", "largest_component", "segmentation_qc",
+    "phase_mask", "QCError", "QCResult", "clean_labels", "segmentation_qc",
 ]

@@ -18,7 +18,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy import ndimage
+
+from inrjax.data.masks import largest_component
 
 
 class QCError(ValueError):
@@ -42,23 +43,6 @@ class QCResult:
     flagged: np.ndarray
     radius_mm: np.ndarray
     reference_mm: np.ndarray
-
-
-def largest_component(mask: np.ndarray, connectivity: int = 2) -> np.ndarray:
-    """Bool, the shape of ``mask``: its largest connected component (empty stays empty).
-
-    Args:
-      mask: ``[H, W]`` (or any number of dimensions) bool.
-      connectivity: neighbours sharing up to this many axes: in 2D 1 (4-neighbours) or
-        2 (8-neighbours), in 3D 1 (6-neighbours) to 3 (26).
-    """
-    structure = ndimage.generate_binary_structure(np.ndim(mask), connectivity)
-    lab, n = ndimage.label(mask, structure=structure)
-    if n <= 1:
-        return lab > 0
-    sizes = np.bincount(lab.ravel())
-    sizes[0] = 0
-    return lab == int(np.argmax(sizes))
 
 
 def image_centroids_mm(masks: np.ndarray, pixel_spacing_mm: tuple[float, float]) -> np.ndarray:

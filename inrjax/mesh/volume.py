@@ -93,7 +93,7 @@ def vessel_only(volume: LabelVolume, level: float = 0.5) -> LabelVolume:
     """
     from scipy import ndimage
 
-    from inrjax.breathing.qc import largest_component
+    from inrjax.data.masks import largest_component
 
     prob = np.asarray(volume.prob, np.float32)
     inside = prob > level

@@ -5,7 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from sim import control
+from sim.robot import control
 
 DT = 0.002  # s, the physics step of the MJCF
 MASS = 2.0  # kg, effective tip mass of the point-mass plant

@@ -15,10 +15,11 @@ from scipy.spatial.transform import Rotation
 
 nib = pytest.importorskip("nibabel")
 
-from sim import labelmap_load as lml  # noqa: E402
-from sim import phantom as ph  # noqa: E402
-from sim import volunteers  # noqa: E402
-from sim.phantom import Tissue  # noqa: E402
+from inrjax.metrics.diameter import max_diameter  # noqa: E402
+from sim.anatomy import labelmap_load as lml  # noqa: E402
+from sim.anatomy import labelmap_read as lmr  # noqa: E402
+from sim.anatomy import volunteers  # noqa: E402
+from sim.anatomy.tissue import Tissue  # noqa: E402
 
 R_MM = 10.0  # tube radius
 HALF_LEN_MM = 45.0  # tube half length along y
@@ -46,13 +47,13 @@ def write_map(path, box=BOX, half_len=HALF_LEN_MM, radius=R_MM, body=True, bone=
     A = oblique_affine() if affine is None else affine.copy()
     lo, hi = np.array([b[0] for b in box]), np.array([b[1] for b in box])
     corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1).T
-    ras = corners @ lml.PATIENT_R_RAS  # scene (patient axes) -> RAS: R^T p
+    ras = corners @ lmr.PATIENT_R_RAS  # scene (patient axes) -> RAS: R^T p
     ijk = ras @ np.linalg.inv(A[:3, :3]).T
     i0, i1 = np.floor(ijk.min(0)) - 2, np.ceil(ijk.max(0)) + 2
     shape = (i1 - i0 + 1).astype(int)
     A[:3, 3] = A[:3, :3] @ i0 + SCANNER_MM
     idx = np.stack(np.meshgrid(*[np.arange(n) for n in shape], indexing="ij"), -1).reshape(-1, 3)
-    p = (idx @ A[:3, :3].T + A[:3, 3] - SCANNER_MM) @ lml.PATIENT_R_RAS.T
+    p = (idx @ A[:3, :3].T + A[:3, 3] - SCANNER_MM) @ lmr.PATIENT_R_RAS.T
     inside = np.all((p >= lo) & (p <= hi), 1)
     lab = np.zeros(len(p), np.uint8)
     if body:
@@ -68,13 +69,13 @@ def write_map(path, box=BOX, half_len=HALF_LEN_MM, radius=R_MM, body=True, bone=
 
 def scene_to_patient(vol, p_scene) -> np.ndarray:
     """Scene points -> the loaded volunteer's patient frame (through the map's RAS)."""
-    ras = np.asarray(p_scene) @ lml.PATIENT_R_RAS + SCANNER_MM
+    ras = np.asarray(p_scene) @ lmr.PATIENT_R_RAS + SCANNER_MM
     T = np.asarray(vol.patient_T_ras, np.float64)
     return ras @ T[:3, :3].T + T[:3, 3]
 
 
 def load(path, **kw):
-    return lml.load_volunteer(lml.LabelMapConfig(path=str(path), labels=dict(LABELS), **kw), jax.random.PRNGKey(0))
+    return lml.load_volunteer(lml.LabelMapConfig(path=str(path), labels=dict(LABELS), **kw), jax.random.PRNGKey(0), max_diameter)
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +92,7 @@ def setup(tube_map):
 
     d = yaml.safe_load((CONFIGS / "volunteer" / "from_labelmap.yaml").read_text())
     d.update(path=str(tube_map), labels={**d["labels"], **LABELS})
-    return volunteers.build(d)
+    return volunteers.build(d, measure=max_diameter)
 
 
 @pytest.fixture(scope="module")
@@ -106,38 +107,38 @@ def test_sdf_matches_the_analytic_tube(vol):
     r = R_MM + rng.uniform(-3.0, 3.0, n)
     y = rng.uniform(-HALF_LEN_MM + 10.0, HALF_LEN_MM - 10.0, n)  # the wall, away from the caps
     p = np.stack([AXIS_XZ[0] + r * np.cos(th), y, AXIS_XZ[1] + r * np.sin(th)], -1)
-    err = np.asarray(jax.jit(ph.aorta_sdf)(vol, scene_to_patient(vol, p))) - (r - R_MM)
+    err = np.asarray(jax.jit(lambda v, *a: v.aorta_sdf(*a))(vol, scene_to_patient(vol, p))) - (r - R_MM)
     assert np.abs(err).max() < 0.5, np.abs(err).max()  # measured: 0.30
     assert np.abs(err).mean() < 0.15  # measured: 0.07
     # smooth, not voxel-stepped: along a ray through the wall it rises at unit slope
     t = np.linspace(-2.0, 2.0, 81)
     ray = np.stack([AXIS_XZ[0] + (R_MM + t) * np.cos(0.7), np.zeros_like(t), AXIS_XZ[1] + (R_MM + t) * np.sin(0.7)], -1)
-    slope = np.diff(np.asarray(ph.aorta_sdf(vol, scene_to_patient(vol, ray)))) / np.diff(t)
+    slope = np.diff(np.asarray(vol.aorta_sdf(scene_to_patient(vol, ray)))) / np.diff(t)
     assert np.all(np.abs(slope - 1.0) < 0.25), slope
 
 
 def test_diameter_centreline_and_mesh(vol):
-    assert abs(float(ph.true_max_diameter_mm(vol)) - 2 * R_MM) < 1.0  # measured: 19.99
+    assert abs(float(vol.true_max_diameter_mm()) - 2 * R_MM) < 1.0  # measured: 19.99
     nodes = np.asarray(vol.aorta_nodes)
     axis = scene_to_patient(vol, [[AXIS_XZ[0], 0.0, AXIS_XZ[1]], [AXIS_XZ[0], 1.0, AXIS_XZ[1]]])
     d = np.linalg.norm(np.cross(nodes - axis[0], axis[1] - axis[0]), axis=1)
     assert d.max() < 0.5  # on the axis
-    start, end = (np.asarray(x) for x in ph.aorta_start_end(vol))
+    start, end = (np.asarray(x) for x in vol.aorta_start_end())
     assert start[1] > HALF_LEN_MM - 12.0 and end[1] < -HALF_LEN_MM + 12.0  # cranial end first; y centred
-    tm = ph.ground_truth_mesh(vol).to_trimesh()
+    tm = vol.ground_truth_mesh().to_trimesh()
     assert tm.is_watertight and tm.volume > 0
     assert tm.volume == pytest.approx(np.pi * R_MM**2 * 2 * HALF_LEN_MM, rel=0.04)
-    sd = np.asarray(ph.aorta_sdf(vol, tm.vertices))
+    sd = np.asarray(vol.aorta_sdf(tm.vertices))
     wall = np.abs(tm.vertices[:, 1] - 0.5 * (start[1] + end[1])) < HALF_LEN_MM - 10.0
     assert np.abs(sd[wall]).max() < 0.15 and np.abs(sd).max() < 0.3  # Taubin rounds the caps' rims a little
 
 
 def test_skin_and_tissue_classes(vol):
     top = scene_to_patient(vol, [[0.0, 0.0, 0.0], [25.0, 40.0, 0.0], [-30.0, -50.0, 0.0]])
-    np.testing.assert_allclose(np.asarray(jax.jit(ph.skin_z)(vol, top[:, 0], top[:, 1])), top[:, 2], atol=0.3)
+    np.testing.assert_allclose(np.asarray(jax.jit(lambda v, *a: v.skin_z(*a))(vol, top[:, 0], top[:, 1])), top[:, 2], atol=0.3)
     assert abs(top[0, 2]) < 0.3  # the patient frame puts the skin at the midline at z = 0
     # the robot's frame conventions: x left (RAS -x), y head, z anterior
-    np.testing.assert_allclose(np.asarray(vol.patient_T_ras)[:3, :3], lml.PATIENT_R_RAS)
+    np.testing.assert_allclose(np.asarray(vol.patient_T_ras)[:3, :3], lmr.PATIENT_R_RAS)
     pts = scene_to_patient(vol, [
         [0.0, 0.0, 1.0],  # above the skin
         [20.0, 0.0, -1.0],  # skin layer (2 mm)
@@ -151,7 +152,7 @@ def test_skin_and_tissue_classes(vol):
     ])
     want = [Tissue.OUTSIDE, Tissue.SKIN, Tissue.FAT, Tissue.MUSCLE, Tissue.VISCERA, Tissue.AORTA_LUMEN,
             Tissue.AORTA_WALL, Tissue.BONE, Tissue.VISCERA]
-    np.testing.assert_array_equal(np.asarray(jax.jit(ph.tissue_at)(vol, pts)), want)
+    np.testing.assert_array_equal(np.asarray(jax.jit(lambda v, *a: v.tissue_at(*a))(vol, pts)), want)
 
 
 def test_fitted_skin_without_body_and_a_vessel_cut_by_the_map(tmp_path):
@@ -159,18 +160,18 @@ def test_fitted_skin_without_body_and_a_vessel_cut_by_the_map(tmp_path):
     # no body label; the tube runs out of the map at both ends (as a CT's field of view cuts it)
     write_map(path, box=((-30.0, 30.0), (-40.0, 40.0), (-60.0, -20.0)), half_len=100.0, body=False, bone=False)
     v = lml.load_volunteer(lml.LabelMapConfig(path=str(path), labels={"aorta": 1}, fitted_wall_mm=25.0),
-                           jax.random.PRNGKey(0))
-    tm = ph.ground_truth_mesh(v).to_trimesh()
+                           jax.random.PRNGKey(0), max_diameter)
+    tm = v.ground_truth_mesh().to_trimesh()
     assert tm.is_watertight  # capped where the map ends
     nodes = np.asarray(v.aorta_nodes)
-    above = np.asarray(ph.skin_z(v, nodes[:, 0], nodes[:, 1])) - (nodes[:, 2] + R_MM)
+    above = np.asarray(v.skin_z(nodes[:, 0], nodes[:, 1])) - (nodes[:, 2] + R_MM)
     # The dome clears the vessel top by about the wall (a parabola over a half-circle of tops
     # overshoots by a few mm; it sags where the map's oblique faces cut the vessel).
     assert np.all((above > 15.0) & (above < 30.0)), above
     y = np.arange(nodes[-1, 1], nodes[0, 1], 1.0)
-    z = np.asarray(ph.skin_z(v, nodes[0, 0], y))
+    z = np.asarray(v.skin_z(nodes[0, 0], y))
     assert np.abs(np.diff(z, 2)).max() < 0.05  # smooth along the sweep (1 mm steps)
-    assert abs(float(ph.true_max_diameter_mm(v)) - 2 * R_MM) < 1.0
+    assert abs(float(v.true_max_diameter_mm()) - 2 * R_MM) < 1.0
 
 
 # ----------------------------------------------------------------------------- errors
@@ -187,27 +188,27 @@ def _write(path, data, sform=np.eye(4)):
 
 def test_errors_name_the_file_and_the_problem(tmp_path, tube_map):
     with pytest.raises(ValueError, match=r"tube\.nii\.gz: aorta label 9 is not in the label map.*\[1, 2, 3, 7\]"):
-        lml.load_volunteer(lml.LabelMapConfig(path=str(tube_map), labels={"aorta": 9}), jax.random.PRNGKey(0))
+        lml.load_volunteer(lml.LabelMapConfig(path=str(tube_map), labels={"aorta": 9}), jax.random.PRNGKey(0), max_diameter)
     empty = _write(tmp_path / "empty.nii.gz", np.zeros((8, 8, 8)))
     with pytest.raises(ValueError, match=r"empty\.nii\.gz: the label map is empty"):
-        lml.read_labelmap(empty)
+        lmr.read_labelmap(empty)
     cube = np.zeros((8, 8, 8))
     cube[2:6, 2:6, 2:6] = 1
     no_aff = _write(tmp_path / "noaffine.nii", cube, sform=None)
     with pytest.raises(ValueError, match=r"noaffine\.nii: the label map has no affine"):
-        lml.read_labelmap(no_aff)
+        lmr.read_labelmap(no_aff)
     singular = np.diag([1.0, 1.0, 0.0, 1.0])
     sing = _write(tmp_path / "singular.nii.gz", cube, sform=singular)
     with pytest.raises(ValueError, match=r"singular\.nii\.gz: .*affine is singular"):
-        lml.read_labelmap(sing)
+        lmr.read_labelmap(sing)
     with pytest.raises(FileNotFoundError, match="missing.nii.gz"):
-        lml.read_labelmap(tmp_path / "missing.nii.gz")
+        lmr.read_labelmap(tmp_path / "missing.nii.gz")
     with pytest.raises(ValueError, match="volunteer.path"):
-        volunteers.build({"kind": "labelmap", "labels": {"aorta": 1}})
+        volunteers.build({"kind": "labelmap", "labels": {"aorta": 1}}, measure=max_diameter)
     with pytest.raises(ValueError, match=r"unknown tissue names \['liver'\]"):
-        lml.tissue_table({"aorta": 1, "liver": 5})
+        lmr.tissue_table({"aorta": 1, "liver": 5})
     with pytest.raises(ValueError, match=r"label 3 is listed under both 'bone' and 'gas'"):
-        lml.tissue_table({"aorta": 1, "bone": [3], "gas": "2-4"})
+        lmr.tissue_table({"aorta": 1, "bone": [3], "gas": "2-4"})
 
 
 def test_aorta_too_small_to_scan(tmp_path):
@@ -226,7 +227,7 @@ def test_config_file_builds_a_label_map_volunteer(setup):
     import yaml
 
     d = yaml.safe_load((CONFIGS / "volunteer" / "from_labelmap.yaml").read_text())
-    table = lml.tissue_table(d["labels"])  # the TotalSegmentator defaults parse, no id twice
+    table = lmr.tissue_table(d["labels"])  # the TotalSegmentator defaults parse, no id twice
     assert table["aorta"] == [52] and 30 in table["bone"] and 65 in table["ivc"]
     assert setup.name == "labelmap" and abs(setup.max_diameter_mm - 2 * R_MM) < 1.0
     c = scene_to_patient(setup.vol, [[AXIS_XZ[0], 0.0, AXIS_XZ[1] + R_MM - 2.0]])  # 2 mm inside the wall
@@ -241,19 +242,19 @@ def test_bmode_frame_over_the_tube(vol, setup):
     """The jitted B-mode simulator takes the label-map pytree: a transverse frame above the
     tube shows its cross-section in the label and a dark lumen in the image."""
     from inrjax.data import calibration
-    from sim import ultrasound as us
+    from sim.imaging import ultrasound as us
 
     cfg = us.UltrasoundConfig(width_px=96, height_px=96, n_lines=64, n_samples=256)
     c = scene_to_patient(vol, [[AXIS_XZ[0], 0.0, AXIS_XZ[1]]])[0]
-    pose = us.probe_pose_down(c[0], c[1], ph.skin_z(vol, c[0], c[1]))
+    pose = us.probe_pose_down(c[0], c[1], vol.skin_z(c[0], c[1]))
     image, label = jax.jit(us.make_simulator(cfg))(vol, setup.breath, pose, 0.0, jax.random.PRNGKey(0))
     image, label = np.asarray(image), np.asarray(label)
     sx, sy = calibration.pixel_spacing_mm(cfg.geometry())
     assert label.sum() * sx * sy == pytest.approx(np.pi * R_MM**2, rel=0.25)
     pts = us.pixel_points_probe(cfg) @ np.asarray(pose)[:3, :3].T + np.asarray(pose)[:3, 3]
-    sd = np.asarray(ph.aorta_sdf(vol, pts))
+    sd = np.asarray(vol.aorta_sdf(pts))
     # a map's sdf is a grid, not segments: the culled query falls back to it, with no margin
-    sd_in_plane, margin = ph.aorta_sdf_in_plane(vol, pts, pose[:3, 3], pose[:3, 1], 32)
+    sd_in_plane, margin = vol.aorta_sdf_in_plane(pts, pose[:3, 3], pose[:3, 1], 32)
     np.testing.assert_array_equal(np.asarray(sd_in_plane), sd)
     assert np.isinf(float(margin))
     lumen, around = sd < -5.0, (image > 0) & (sd > 5.0) & (sd < 15.0)

@@ -11,15 +11,18 @@ import numpy as np
 import pytest
 import yaml
 
-from sim import learned_segmenter as ls
-from sim import phantom as ph
-from sim import robot as rb
-from sim import rollout as ro
-from sim import segmenter_data as sd
-from sim import segmenter_metrics as sm
-from sim import segmenter_train as st
-from sim import ultrasound as us
-from sim.unet import UNetConfig, make_unet
+from sim.segmenter import learned as ls
+from sim.anatomy import presets
+from sim.robot import model as rb
+from sim.robot import config as rc
+from sim.robot import loop
+from sim.robot import outputs
+from sim.robot import rollout as ro
+from sim.segmenter import data as sd
+from sim.segmenter import metrics as sm
+from sim.segmenter import train as st
+from sim.imaging import ultrasound as us
+from sim.segmenter.unet import UNetConfig, make_unet
 
 CONFIGS = pathlib.Path(__file__).parents[2] / "configs"
 TINY_US = us.UltrasoundConfig(width_px=32, height_px=32, n_lines=16, n_samples=64)
@@ -54,7 +57,7 @@ def test_invalid_checkpoint_paths_give_clear_errors(tmp_path):
     d = _default_sim()
     d["segmenter"].update(kind="learned", checkpoint=str(tmp_path / "nope"))
     with pytest.raises(ls.CheckpointError, match=str(tmp_path / "nope")):
-        ro.make_rollout(ro.RolloutConfig.from_dict(d))
+        loop.make_rollout(rc.RolloutConfig.from_dict(d))
 
 
 def test_geometry_mismatch_is_refused(tmp_path):
@@ -66,16 +69,16 @@ def test_geometry_mismatch_is_refused(tmp_path):
 
 def test_kind_selects_the_segmenter():
     d = _default_sim()
-    cfg = ro.RolloutConfig.from_dict(d)
+    cfg = rc.RolloutConfig.from_dict(d)
     assert cfg.learned_segmenter is None and cfg.segmenter.drop_rate == 0.02 and cfg.segmenter_name == "emulated"
     d["segmenter"]["kind"] = "learned"
-    cfg = ro.RolloutConfig.from_dict(d)
+    cfg = rc.RolloutConfig.from_dict(d)
     assert cfg.learned_segmenter == ls.LearnedSegmenterConfig(checkpoint=None, threshold=0.5)
     assert cfg.learned_segmenter.path == ls.DEFAULT_CHECKPOINT
     hash(cfg)  # still a static, hashable config
     d["segmenter"]["kind"] = "magic"
     with pytest.raises(ValueError, match="emulated' or 'learned"):
-        ro.RolloutConfig.from_dict(d)
+        rc.RolloutConfig.from_dict(d)
 
 
 def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers():
@@ -86,10 +89,10 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
     train_seeds = set(meta["metrics"]["train_seeds"])
     assert not train_seeds & set(meta["metrics"]["eval_seeds"])
     # fresh frames of a volunteer it never saw, at the rollout's 128 px (issue: Dice >= 0.85)
-    us_cfg = ro.RolloutConfig.from_dict(_default_sim()).ultrasound
+    us_cfg = rc.RolloutConfig.from_dict(_default_sim()).ultrasound
     seed = 9100
     assert seed not in train_seeds
-    fr = sd.simulate_frames([ph.random_preset(seed)], 12, jax.random.PRNGKey(5), us_cfg, sd.PoseConfig(lift_prob=0.0))
+    fr = sd.simulate_frames([presets.random_preset(seed)], 12, jax.random.PRNGKey(5), us_cfg, sd.PoseConfig(lift_prob=0.0))
     prob = ls.make_probability(unet, params, (us_cfg.height_px, us_cfg.width_px))
     masks = st.predict_masks(prob, fr.image, chunk=12)
     s = sm.summarize(sm.frame_scores(masks, fr.label))
@@ -101,7 +104,7 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
 # 64 px, not the 32 px of the emulated tiny sweeps: the network sees frames resampled to its
 # 128 px, and at 32 px (16 scanlines) it finds the aorta in only about a quarter of them.
 LOOP_US = us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=128)
-TINY = ro.RolloutConfig(n_frames=40, ultrasound=LOOP_US, learned_segmenter=ls.LearnedSegmenterConfig())
+TINY = rc.RolloutConfig(n_frames=40, ultrasound=LOOP_US, learned_segmenter=ls.LearnedSegmenterConfig())
 
 
 # slow (~55 s, most of it compiling the loop with the U-Net in it): the default suite runs the
@@ -109,14 +112,14 @@ TINY = ro.RolloutConfig(n_frames=40, ultrasound=LOOP_US, learned_segmenter=ls.Le
 # the full sweep's servo acceptance is test_full_v1_sweep_with_learned_segmenter below.
 @pytest.mark.slow
 def test_tiny_loop_servos_on_learned_masks():
-    vol, breath = ph.v1().build()
+    vol, breath = presets.v1().build()
     robot = rb.load_model(probe_radius_mm=LOOP_US.radius_mm)
-    rollout = ro.make_rollout(TINY, robot)
-    logs = jax.tree_util.tree_map(np.asarray, ro.run_host_loop(rollout, jax.random.PRNGKey(0), vol, breath))
+    rollout = loop.make_rollout(TINY, robot)
+    logs = jax.tree_util.tree_map(np.asarray, loop.run_host_loop(rollout, jax.random.PRNGKey(0), vol, breath))
     # the loop's masks are the network's on the loop's own images (not the truth degraded)
     seg = jax.jit(jax.vmap(lambda im: ls.make_segment(TINY.learned_segmenter, LOOP_US)(None, im, None)))
     np.testing.assert_array_equal(logs.mask, np.asarray(seg(jnp.asarray(logs.image))).astype(np.int8))
-    s = ro.summarize(logs)
+    s = outputs.summarize(logs)
     assert s["first_contact_frame"] <= 5 and s["force_within_1n"] >= 0.95
     assert s["centre_within_5mm"] >= 0.9 and s["seg_dice_mean"] >= 0.8 and s["seg_failed_rate"] == 0.0
     sw = ro.to_sweep(TINY, logs, robot).validate()
@@ -130,12 +133,12 @@ def test_full_v1_sweep_with_learned_segmenter():
     of frames, the aorta centred within 5 mm in >= 90 %, from the hiatus past the bifurcation."""
     yml = _default_sim()
     yml["segmenter"]["kind"] = "learned"
-    cfg = ro.RolloutConfig.from_dict(yml)
-    vol, breath = ph.v1().build()
+    cfg = rc.RolloutConfig.from_dict(yml)
+    vol, breath = presets.v1().build()
     key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(1), 2), 0)  # as `python -m sim volunteer=v1`
     sw, logs = ro.rollout_sweep(cfg, vol, breath, key)
-    s = ro.summarize(logs)
+    s = outputs.summarize(logs)
     assert s["force_within_1n"] >= 0.95 and s["centre_within_5mm"] >= 0.9 and s["stopped"]
-    a, b = (np.asarray(x) for x in ph.aorta_start_end(vol))
+    a, b = (np.asarray(x) for x in vol.aorta_start_end())
     y = sw.trajectory[:, 1] - rb.W_T_PATIENT_MM[1, 3]
     assert y[0] > a[1] - 5.0 and y[-1] < b[1]

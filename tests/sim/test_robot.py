@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from sim import robot as R
+from sim.robot import model as R
 
 
 @pytest.fixture(scope="module")

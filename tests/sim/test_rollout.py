@@ -11,17 +11,20 @@ import pytest
 
 from inrjax.data import calibration
 from sim import breathing as br
-from sim import phantom as ph
-from sim import robot as rb
-from sim import rollout as ro
-from sim import ultrasound as us
+from sim.anatomy import presets
+from sim.robot import model as rb
+from sim.robot import config as rc
+from sim.robot import loop
+from sim.robot import outputs
+from sim.robot import rollout as ro
+from sim.imaging import ultrasound as us
 
 TINY_US = us.UltrasoundConfig(width_px=32, height_px=32, n_lines=16, n_samples=64)
 
 
 @pytest.fixture(scope="module")
 def v1():
-    return ph.v1().build()
+    return presets.v1().build()
 
 
 @pytest.fixture(scope="module")
@@ -33,9 +36,9 @@ def test_skin_plane_is_the_moving_tangent_plane(v1):
     vol, breath = v1
     tip_W = jnp.array([0.63, 0.04, 0.25])
     t = 1.3  # s, mid-breath
-    pos, quat, n = ro.skin_plane(vol, breath, tip_W, t)
+    pos, quat, n = loop.skin_plane(vol, breath, tip_W, t)
     p = tip_W * 1000 - rb.W_T_PATIENT_MM[:3, 3]  # patient axes are W axes
-    z = float(ph.skin_z(vol, p[0], p[1]) + br.skin_offset_mm(breath, t))
+    z = float(vol.skin_z(p[0], p[1]) + br.skin_offset_mm(breath, t))
     np.testing.assert_allclose(np.asarray(pos) * 1000, [p[0] + 600, p[1], z + 200], atol=1e-3)
     # analytic dome normal: (2 cx x, 2 cy (y - y0), 1) normalised
     cx, cy, y0 = np.asarray(vol.belly)
@@ -49,12 +52,12 @@ def test_skin_plane_is_the_moving_tangent_plane(v1):
 
 def test_start_pose_above_aorta_start(v1, robot):
     vol, breath = v1
-    cfg = ro.RolloutConfig(start_lateral_mm=3.0, start_height_mm=2.0)
-    W_T_P, q, direction, lateral = jax.jit(lambda: ro.start_pose(cfg, vol, breath, robot))()
-    a, b = (np.asarray(x) for x in ph.aorta_start_end(vol))
+    cfg = rc.RolloutConfig(start_lateral_mm=3.0, start_height_mm=2.0)
+    W_T_P, q, direction, lateral = jax.jit(lambda: loop.start_pose(cfg, vol, breath, robot))()
+    a, b = (np.asarray(x) for x in vol.aorta_start_end())
     tip = np.asarray(W_T_P[:3, 3]) * 1000 - rb.W_T_PATIENT_MM[:3, 3]
     assert abs(tip[0] - (a[0] + 3.0)) < 0.5 and abs(tip[1] - a[1]) < 0.5
-    skin = float(ph.skin_z(vol, tip[0], tip[1]) + br.skin_offset_mm(breath, 0.0))
+    skin = float(vol.skin_z(tip[0], tip[1]) + br.skin_offset_mm(breath, 0.0))
     assert abs(tip[2] - skin - 2.0) < 1e-3
     assert np.asarray(direction)[1] < -0.9  # cranial -> caudal = -y
     T = np.asarray(rb.dh_fk(q)) @ robot.E_T_P
@@ -66,7 +69,7 @@ def _fake_logs(n=6, H=8, W=8):
     W_T_E = np.tile(np.eye(4), (n, 1, 1))
     W_T_E[:, :3, 3] = rng.uniform(0.3, 0.6, (n, 3))
     z = np.zeros(n)
-    return ro.FrameLog(
+    return loop.FrameLog(
         image=rng.uniform(0, 1, (n, H, W)).astype(np.float32), mask=np.ones((n, H, W), np.int8),
         label=np.ones((n, H, W), np.int8), W_T_E=W_T_E, W_T_P=W_T_E, t_s=0.1 * (1 + np.arange(n)),
         force_n=5 + z, force_mean_n=5 + z, button=z > 0, gate=z == 0, contact=z == 0,
@@ -76,7 +79,7 @@ def _fake_logs(n=6, H=8, W=8):
 
 
 def test_to_sweep_composes_eq1_in_mm(robot):
-    cfg = ro.RolloutConfig(ultrasound=us.UltrasoundConfig(width_px=8, height_px=8, n_lines=8, n_samples=16))
+    cfg = rc.RolloutConfig(ultrasound=us.UltrasoundConfig(width_px=8, height_px=8, n_lines=8, n_samples=16))
     logs = _fake_logs()
     sw = ro.to_sweep(cfg, logs, robot).validate()
     keep = logs.keep
@@ -95,23 +98,23 @@ def test_default_config_loads_with_paper_values():
     import yaml
 
     path = pathlib.Path(__file__).parents[2] / "configs" / "sim" / "default.yaml"
-    cfg = ro.RolloutConfig.from_dict(yaml.safe_load(path.read_text()))
+    cfg = rc.RolloutConfig.from_dict(yaml.safe_load(path.read_text()))
     assert cfg.impedance.force_n == 5.0 and cfg.impedance.k_axis == 200.0
     assert cfg.substeps == 50  # 10 Hz frames, 2 ms physics
     assert cfg.solver_iterations is None  # the MJCF's
     fast = yaml.safe_load((path.parent / "fast_physics.yaml").read_text())
-    assert ro.RolloutConfig.from_dict({k: v for k, v in fast.items() if k != "defaults"}).substeps == 25
+    assert rc.RolloutConfig.from_dict({k: v for k, v in fast.items() if k != "defaults"}).substeps == 25
 
 
 # ------------------------------------------------------------------ closed loop (tiny sweeps: default suite, ~1 min)
 
-TINY = ro.RolloutConfig(n_frames=40, ultrasound=TINY_US)
+TINY = rc.RolloutConfig(n_frames=40, ultrasound=TINY_US)
 
 
 @pytest.fixture(scope="module")
 def tiny_rollout(robot):
-    r = ro.make_rollout(TINY, robot)
-    return lambda key, vol, breath: ro.run_host_loop(r, key, vol, breath)
+    r = loop.make_rollout(TINY, robot)
+    return lambda key, vol, breath: loop.run_host_loop(r, key, vol, breath)
 
 
 def _hold_breathing(breath):
@@ -130,7 +133,7 @@ def _hold_breathing(breath):
 def test_tiny_free_sweep(v1, robot, tiny_rollout):
     vol, breath = v1
     logs = tiny_rollout(jax.random.PRNGKey(0), vol, breath)
-    s = ro.summarize(logs)
+    s = outputs.summarize(logs)
     assert s["first_contact_frame"] <= 5
     assert s["force_within_1n"] >= 0.95
     assert s["centre_within_5mm"] >= 0.9
@@ -167,14 +170,14 @@ def test_tiny_breath_hold_sweep(v1, robot, tiny_rollout):
 @pytest.mark.parametrize("timestep_s", [0.002, 0.004])  # the default and configs/sim/fast_physics.yaml
 def test_full_free_sweep_covers_aorta(v1, robot, timestep_s):
     vol, breath = v1
-    cfg = ro.RolloutConfig(n_frames=600, timestep_s=timestep_s,
+    cfg = rc.RolloutConfig(n_frames=600, timestep_s=timestep_s,
                            ultrasound=us.UltrasoundConfig(width_px=64, height_px=64, n_lines=32, n_samples=128))
     sw, logs = ro.rollout_sweep(cfg, vol, breath, jax.random.PRNGKey(0), robot if timestep_s == 0.002 else None)
-    s = ro.summarize(logs)
+    s = outputs.summarize(logs)
     assert s["force_within_1n"] >= 0.95
     assert s["centre_within_5mm"] >= 0.9
     assert s["stopped"]  # end condition reached
-    a, b = (np.asarray(x) for x in ph.aorta_start_end(vol))
+    a, b = (np.asarray(x) for x in vol.aorta_start_end())
     y = sw.trajectory[:, 1] - rb.W_T_PATIENT_MM[1, 3]
     assert y[0] > a[1] - 5.0 and y[-1] < b[1]  # from the hiatus past the bifurcation
     # breathing at the configured period shows in the AP trajectory
@@ -198,11 +201,11 @@ def test_a_sweep_whose_culled_sdf_was_not_exact_is_simulated_again_over_all_segm
 
     monkeypatch.setattr(ro, "run_host_loop", fake_loop)
     monkeypatch.setattr(ro, "make_rollout", lambda cfg, robot: cfg)
-    cfg = ro.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=32))
+    cfg = rc.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=32))
     sweep, logs = ro.rollout_sweep(cfg, None, None, None, robot=robot, host_loop=True)
     assert [r.ultrasound.sdf_segments for r in ran] == [32, 0]
     assert np.isinf(logs.sdf_margin_mm).all() and "not exact" in caplog.text
     ran.clear()
-    ok = ro.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=0))
+    ok = rc.RolloutConfig(ultrasound=dataclasses.replace(TINY_US, width_px=8, height_px=8, sdf_segments=0))
     ro.rollout_sweep(ok, None, None, None, robot=robot, host_loop=True)
     assert len(ran) == 1

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sim import segmenter as sg
+from sim.segmenter import emulated as sg
 
 H = W = 48
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from sim import segmenter_metrics as sm
+from inrjax.data.masks import largest_component
+from sim.segmenter import metrics as sm
 
 H = W = 20
 
@@ -47,5 +48,5 @@ def test_largest_component_is_eight_connected():
     m[0, 0] = m[1, 1] = m[2, 2] = True  # a diagonal: one 8-connected component
     m[4:6, 4:6] = False
     m[5, 0] = m[5, 1] = True
-    np.testing.assert_array_equal(sm.largest_component(m), np.eye(6, dtype=bool) & (np.arange(6) < 3)[:, None])
-    assert not sm.largest_component(np.zeros((4, 4), bool)).any()
+    np.testing.assert_array_equal(largest_component(m), np.eye(6, dtype=bool) & (np.arange(6) < 3)[:, None])
+    assert not largest_component(np.zeros((4, 4), bool)).any()

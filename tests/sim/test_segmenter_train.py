@@ -8,11 +8,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from sim import learned_segmenter as ls
-from sim import rollout as ro
-from sim import segmenter_data as sd
-from sim import segmenter_train as st
-from sim.unet import UNetConfig
+from sim.segmenter import learned as ls
+from sim.robot import config as rc
+from sim.segmenter import data as sd
+from sim.segmenter import train as st
+from sim.segmenter.unet import UNetConfig
 
 CONFIGS = pathlib.Path(__file__).parents[2] / "configs"
 
@@ -24,7 +24,7 @@ def _compose(overrides=()):
 
 def test_config_composes_into_typed_settings():
     cfg = _compose()
-    rcfg = ro.RolloutConfig.from_dict(cfg["sim"])
+    rcfg = rc.RolloutConfig.from_dict(cfg["sim"])
     assert rcfg.ultrasound.width_px == 128 and rcfg.learned_segmenter is None  # frames as the robot takes them
     UNetConfig.from_dict(cfg["model"])
     st.TrainConfig.from_dict(cfg["train"])

@@ -9,8 +9,12 @@ import pytest
 
 from inrjax.data import calibration
 from sim import breathing as br
-from sim import phantom as ph
-from sim import ultrasound as us
+from sim.anatomy import base
+from sim.anatomy import phantom as ph
+from sim.anatomy import phantom_sample as ps
+from sim.anatomy import presets
+from sim.anatomy import tissue
+from sim.imaging import ultrasound as us
 
 CFG = us.UltrasoundConfig(width_px=64, height_px=64, n_lines=48, n_samples=160)
 STILL = br.BreathingConfig(n_cycles=4, amplitude_mm=(0.0, 0.0))  # no motion
@@ -19,7 +23,7 @@ SIM = us.make_simulator(CFG)
 
 @pytest.fixture(scope="module")
 def vol():
-    return ph.v1().build()[0]
+    return presets.v1().build()[0]
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +32,7 @@ def still():
 
 
 def pose_above(vol, x, y):
-    return us.probe_pose_down(x, y, ph.skin_z(vol, x, y))
+    return us.probe_pose_down(x, y, vol.skin_z(x, y))
 
 
 def test_scan_conversion_matches_calibration():
@@ -61,7 +65,7 @@ def test_known_point_lands_on_predicted_pixel(vol, still):
     """The aorta centre at a node, seen from a tilted, shifted probe, appears inside the
     label at the pixel predicted by patient_T_P @ probe_T_image."""
     c = np.asarray(vol.aorta_nodes[8], np.float64)
-    T = np.array(us.probe_pose_down(c[0] - 12.0, c[1], float(ph.skin_z(vol, c[0] - 12.0, c[1])), 0.2), np.float64)
+    T = np.array(us.probe_pose_down(c[0] - 12.0, c[1], float(vol.skin_z(c[0] - 12.0, c[1])), 0.2), np.float64)
     # Put c in the image plane: move the probe along its elevation axis.
     T[:3, 3] += T[:3, 1] * np.dot(c - T[:3, 3], T[:3, 1])
     img, lab = SIM(vol, still, jnp.asarray(T, jnp.float32), 0.0, jax.random.PRNGKey(0))
@@ -76,20 +80,20 @@ def test_known_point_lands_on_predicted_pixel(vol, still):
 
 
 def test_image_statistics(vol, still):
-    y = float(ph.vertebra_centres_y(vol)[4])
+    y = float(vol.vertebra_centres_y()[4])
     T = pose_above(vol, 0.0, y)
     img, lab = SIM(vol, still, T, 0.0, jax.random.PRNGKey(1))
     img, lab = np.asarray(img), np.asarray(lab)
     pts = us.pixel_points_probe(CFG) @ np.asarray(T)[:3, :3].T + np.asarray(T)[:3, 3]
-    tis = np.asarray(jax.jit(ph.tissue_at)(vol, pts))
+    tis = np.asarray(jax.jit(lambda v, *a: v.tissue_at(*a))(vol, pts))
     fan = calibration.fan_mask(CFG.geometry())
-    lumen = tis == ph.Tissue.AORTA_LUMEN
-    tissue = fan & (tis == ph.Tissue.VISCERA)
+    lumen = tis == tissue.Tissue.AORTA_LUMEN
+    tissue = fan & (tis == tissue.Tissue.VISCERA)
     assert lumen.sum() > 10 and img[lumen].mean() < img[tissue].mean() - 0.2
     assert img[fan].min() > 0 and np.all(img[~fan] == 0) and img.max() <= 1.0
     # Behind the vertebral body's bright front (6 mm in) vs beside the spine, same depths.
     a = float(vol.spine[4])
-    z_front = float(ph._spine_front_z(vol.spine, vol.belly, y))
+    z_front = float(ph.spine_front_z(vol.spine, vol.belly, y))
     rows = (pts[..., 2] < z_front - 6.0) & fan
     behind = rows & (np.abs(pts[..., 0]) < 0.5 * a)
     beside = rows & (np.abs(pts[..., 0]) > a + 24.0)
@@ -111,11 +115,11 @@ def test_same_key_same_bits_and_keys_differ(vol, still):
 @pytest.mark.slow  # compiles the simulator twice (~30 s on a shared CPU); phantom covers vmap fast
 def test_vmap_over_4_volunteers_equals_4_calls():
     keys = jax.random.split(jax.random.PRNGKey(9), 4)
-    cfg = ph.VolunteerConfig()
-    vols = jax.vmap(ph.sample_volunteer, in_axes=(0, None))(keys, cfg)
+    cfg = ps.VolunteerConfig()
+    vols = jax.vmap(ps.sample_volunteer, in_axes=(0, None))(keys, cfg)
     breaths = jax.vmap(br.sample_breathing, in_axes=(0, None))(keys, br.BreathingConfig(n_cycles=4))
     ys = vols.aorta_nodes[:, 20, 1]
-    poses = jax.vmap(lambda v, y: us.probe_pose_down(0.0, y, ph.skin_z(v, 0.0, y)))(vols, ys)
+    poses = jax.vmap(lambda v, y: us.probe_pose_down(0.0, y, v.skin_z(0.0, y)))(vols, ys)
     fkeys = jax.random.split(jax.random.PRNGKey(1), 4)
     imgs, labs = jax.jit(jax.vmap(functools.partial(us.simulate_frame, cfg=CFG), in_axes=(0, 0, 0, None, 0)))(
         vols, breaths, poses, 1.0, fkeys)
@@ -154,7 +158,7 @@ def test_culled_sdf_gives_the_same_frames(vol):
     culled = dataclasses.replace(CFG, sdf_segments=32)
     sim_culled = us.make_simulator(culled)
     margin = jax.jit(us.sdf_margin_mm, static_argnames="cfg")
-    c = ph.aorta_centreline(vol, 9)
+    c = vol.aorta_centreline(9)
     for i, t in ((2, 0.3), (6, 2.4)):  # neck, aneurysm
         T = pose_above(vol, c[i, 0] + 3.0, c[i, 1])
         key = jax.random.PRNGKey(i)
@@ -163,5 +167,5 @@ def test_culled_sdf_gives_the_same_frames(vol):
         assert int(lab_a.sum()) > 50
         np.testing.assert_array_equal(np.asarray(lab_b), np.asarray(lab_a))
         np.testing.assert_allclose(np.asarray(img_b), np.asarray(img_a), atol=1e-5)
-        assert float(margin(vol, breath, T, t, cfg=culled)) >= ph.SDF_EXACT_BELOW_MM
+        assert float(margin(vol, breath, T, t, cfg=culled)) >= base.SDF_EXACT_BELOW_MM
     assert np.isinf(float(margin(vol, breath, T, t, cfg=CFG)))

@@ -6,11 +6,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from sim import phantom as ph
-from sim import segmenter_data as sd
-from sim import segmenter_train as st
-from sim import ultrasound as us
-from sim.unet import UNetConfig, make_unet
+from sim.anatomy import presets
+from sim.segmenter import data as sd
+from sim.segmenter import train as st
+from sim.imaging import ultrasound as us
+from sim.segmenter.unet import UNetConfig, make_unet
 
 TINY_US = us.UltrasoundConfig(width_px=32, height_px=32, n_lines=16, n_samples=64)
 TINY_NET = UNetConfig(features=(4, 8), groups=2)
@@ -29,7 +29,7 @@ def test_any_frame_size_gives_logits_of_that_size(stride):
 
 @pytest.fixture(scope="module")
 def tiny_frames():
-    return sd.simulate_frames([ph.random_preset(1000)], 16, jax.random.PRNGKey(0), TINY_US)
+    return sd.simulate_frames([presets.random_preset(1000)], 16, jax.random.PRNGKey(0), TINY_US)
 
 
 def test_tiny_frames_have_aorta_and_ivc_negatives(tiny_frames):

@@ -5,7 +5,7 @@ Per frame (probe pose ``patient_T_P``, time ``t_s``):
      ``phi`` in ``[-theta/2, theta/2]``, ``n_samples`` samples from the transducer face
      (``rho = r``) to the depth ``d`` (``rho = r + d``). Each sample is mapped to the
      patient frame, moved back to rest anatomy (``p - anatomy_offset(t)``) and classified
-     (:func:`sim.phantom.classify`); vmapped over scanlines.
+     (the volunteer's ``classify``, :class:`sim.anatomy.base.Anatomy`); vmapped over scanlines.
   2. Echo model per sample: diffuse scatter (per-tissue echogenicity x tissue-fixed texture
      x complex Gaussian speckle from ``key``) plus specular echoes at tissue boundaries
      (pressure reflection coefficient from acoustic impedances; at the aorta wall scaled by
@@ -39,8 +39,8 @@ import numpy as np
 from inrjax.data import calibration
 from inrjax.types import ProbeGeometry
 from sim import breathing as br
-from sim import phantom as ph
-from sim.phantom import Tissue
+from sim.anatomy.base import Anatomy
+from sim.anatomy.tissue import NUM_TISSUES, Tissue
 
 # In-fan minimum of the image, so the fan is recoverable as ``image > 0`` (1/512: below
 # an 8-bit display step).
@@ -51,7 +51,7 @@ _ECHO = np.array([0.0, 0.22, 0.03, 0.07, 0.10, 0.45, 0.004, 0.005, 0.6, 0.05, 0.
 _ATT_DB_CM_MHZ = np.array([0.0, 1.0, 0.6, 1.0, 0.7, 1.0, 0.18, 0.18, 20.0, 1.0, 40.0], np.float32)
 _Z_MRAYL = np.array([1.5, 1.70, 1.38, 1.70, 1.63, 1.75, 1.61, 1.61, 7.8, 1.62, 4.0e-4], np.float32)
 Z_AIR_MRAYL = 4.0e-4
-assert len(_ECHO) == len(_ATT_DB_CM_MHZ) == len(_Z_MRAYL) == ph.NUM_TISSUES
+assert len(_ECHO) == len(_ATT_DB_CM_MHZ) == len(_Z_MRAYL) == NUM_TISSUES
 
 # dB/cm -> nepers/mm for amplitudes: ln(10) / 20 per dB, / 10 per mm.
 _DB_CM_TO_NP_MM = np.log(10.0) / 20.0 / 10.0
@@ -74,8 +74,8 @@ class UltrasoundConfig:
       noise_floor: electronic noise amplitude after TGC (relative to full scale 1).
       contact_tol_mm: probe-to-skin gap still counted as contact (gel film), mm.
       sdf_segments: aorta segments nearest the image plane that its sdf is evaluated over
-        (:func:`sim.phantom.aorta_sdf_in_plane`; 0 = all). Exact while a frame's
-        :func:`sdf_margin_mm` is at least :data:`sim.phantom.SDF_EXACT_BELOW_MM`, which
+        (:meth:`sim.anatomy.phantom.Volunteer.aorta_sdf_in_plane`; 0 = all). Exact while a frame's
+        :func:`sdf_margin_mm` is at least :data:`sim.anatomy.base.SDF_EXACT_BELOW_MM`, which
         :func:`sim.rollout.rollout_sweep` checks (V1 and V2 need at most 23 of 63). Default 0:
         the same images in other float rounding (~3e-6) would be new sweeps, and every
         table was made on the full sdf; 32 makes a frame ~1.7x faster on the CPU.
@@ -164,13 +164,13 @@ def _image_plane(patient_T_P, anat_off):
     return patient_T_P[:3, 3] - anat_off, patient_T_P[:3, 1]
 
 
-def sdf_margin_mm(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s,
+def sdf_margin_mm(vol: Anatomy, breath: br.BreathingParams, patient_T_P, t_s,
                   cfg: UltrasoundConfig) -> jax.Array:
     """``[]`` mm: the frame's images are exact when this is at least
-    :data:`sim.phantom.SDF_EXACT_BELOW_MM` (``inf`` when every segment is evaluated)."""
+    :data:`sim.anatomy.base.SDF_EXACT_BELOW_MM` (``inf`` when every segment is evaluated)."""
     patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
     plane = _image_plane(patient_T_P, br.anatomy_offset_mm(breath, t_s))
-    return ph.segments_nearest_plane(vol, *plane, cfg.sdf_segments)[1]
+    return vol.segments_nearest_plane(*plane, cfg.sdf_segments)[1]
 
 
 def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundConfig):
@@ -184,22 +184,22 @@ def _scanlines(vol, patient_T_P, anat_off, skin_off, contact, cfg: UltrasoundCon
         pts_P = jnp.asarray(rho, jnp.float32)[:, None] * d + jnp.array([0.0, 0.0, -cfg.radius_mm])
         p = pts_P @ R.T + tip
         d_face = jnp.asarray(rho - cfg.radius_mm, jnp.float32)
-        d_geo = ph.skin_z(vol, p[:, 0], p[:, 1]) + skin_off - p[:, 2]
+        d_geo = vol.skin_z(p[:, 0], p[:, 1]) + skin_off - p[:, 2]
         depth = jnp.where(contact, d_face, d_geo)
         pa = p - anat_off
-        sd = ph.aorta_sdf_in_plane(vol, pa, *plane, cfg.sdf_segments)[0]
-        return ph.classify(vol, pa, depth, aorta_sd=sd), sd, ph.echo_texture(vol, pa)
+        sd = vol.aorta_sdf_in_plane(pa, *plane, cfg.sdf_segments)[0]
+        return vol.classify(pa, depth, aorta_sd=sd), sd, vol.echo_texture(pa)
 
     return jax.vmap(line)(jnp.asarray(phi, jnp.float32))
 
 
 def _contact(vol, breath, patient_T_P, t_s, cfg):
     tip = patient_T_P[:3, 3]
-    skin_now = ph.skin_z(vol, tip[0], tip[1]) + br.skin_offset_mm(breath, t_s)
+    skin_now = vol.skin_z(tip[0], tip[1]) + br.skin_offset_mm(breath, t_s)
     return tip[2] <= skin_now + cfg.contact_tol_mm
 
 
-def simulate_polar(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s, key,
+def simulate_polar(vol: Anatomy, breath: br.BreathingParams, patient_T_P, t_s, key,
                    cfg: UltrasoundConfig) -> tuple[jax.Array, jax.Array]:
     """Log-compressed scanline image ``[L, S]`` in [0, 1] and the tissue classes ``[L, S]``."""
     patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
@@ -245,18 +245,18 @@ def simulate_polar(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t
     return jnp.clip(1.0 + db / cfg.dynamic_range_db, 0.0, 1.0).astype(jnp.float32), c
 
 
-def label_image(vol: ph.Volunteer, breath: br.BreathingParams, patient_T_P, t_s,
+def label_image(vol: Anatomy, breath: br.BreathingParams, patient_T_P, t_s,
                 cfg: UltrasoundConfig) -> jax.Array:
     """``[H, W]`` int32 ground-truth label at the pixel centres: 1 = aorta, 0 = else."""
     patient_T_P = jnp.asarray(patient_T_P, jnp.float32)
     pts = jnp.asarray(pixel_points_probe(cfg), jnp.float32) @ patient_T_P[:3, :3].T + patient_T_P[:3, 3]
     anat_off = br.anatomy_offset_mm(breath, t_s)
-    sd = ph.aorta_sdf_in_plane(vol, pts - anat_off, *_image_plane(patient_T_P, anat_off), cfg.sdf_segments)[0]
+    sd = vol.aorta_sdf_in_plane(pts - anat_off, *_image_plane(patient_T_P, anat_off), cfg.sdf_segments)[0]
     fan = _scan_conversion(cfg)[4]
     return ((sd < 0) & fan).astype(jnp.int32)
 
 
-def simulate_frame(vol: ph.Volunteer, breath: br.BreathingParams, P_to_patient, t_s, key,
+def simulate_frame(vol: Anatomy, breath: br.BreathingParams, P_to_patient, t_s, key,
                    cfg: UltrasoundConfig) -> tuple[jax.Array, jax.Array]:
     """One B-mode frame and its label.
 

@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from sim.robot import rotation_vector
+from sim.robot.model import rotation_vector
 
 
 # --------------------------------------------------------------------------------------

@@ -36,12 +36,12 @@ import numpy as np
 import optax
 from flax import struct
 
-from sim import learned_segmenter as ls
-from sim import phantom as ph
-from sim import segmenter as seg
-from sim import segmenter_data as sd
-from sim import segmenter_metrics as sm
-from sim.unet import UNetConfig, make_unet, num_params
+from sim.segmenter import learned as ls
+from sim.anatomy import presets
+from sim.segmenter import emulated as seg
+from sim.segmenter import data as sd
+from sim.segmenter import metrics as sm
+from sim.segmenter.unet import UNetConfig, make_unet, num_params
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,8 +197,8 @@ def evaluate(prob, threshold: float, emulated: seg.SegmenterConfig, sets: dict[s
 # ----------------------------------------------------------------------------- the job
 
 
-def _presets(seeds: dict) -> list[ph.Preset]:
-    return [ph.random_preset(s) for s in range(int(seeds["start"]), int(seeds["start"]) + int(seeds["count"]))]
+def _presets(seeds: dict) -> list[presets.Preset]:
+    return [presets.random_preset(s) for s in range(int(seeds["start"]), int(seeds["start"]) + int(seeds["count"]))]
 
 
 def _cached_frames(cache_dir: Path | None, tag: dict, make) -> sd.Frames:
@@ -221,7 +221,7 @@ def run(cfg: dict, out_dir: str | Path, log=print) -> dict:
     """The whole job (plain dict config of ``configs/train_segmenter.yaml``); returns the
     metrics written to ``out_dir/metrics.json``; the checkpoint goes to ``out_dir/checkpoint``
     (and to ``cfg["install_to"]`` when set)."""
-    from sim.rollout import RolloutConfig
+    from sim.robot.config import RolloutConfig
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -299,7 +299,7 @@ def main() -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    config_dir = str(Path(__file__).resolve().parent.parent / "configs")
+    config_dir = str(Path(__file__).resolve().parents[2] / "configs")
 
     @hydra.main(version_base="1.3", config_path=config_dir, config_name="train_segmenter")
     def _main(cfg) -> None:

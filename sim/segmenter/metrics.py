@@ -13,18 +13,8 @@ Definitions (``min_area_px`` is the servo's: a mask with fewer pixels shows no a
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
-_EIGHT = np.ones((3, 3), bool)
-
-
-def largest_component(mask: np.ndarray) -> np.ndarray:
-    """``[H, W]`` bool: the largest 8-connected component of ``mask`` (empty if none)."""
-    lab, n = ndimage.label(mask, structure=_EIGHT)
-    if n == 0:
-        return np.zeros_like(mask, bool)
-    sizes = np.bincount(lab.ravel())[1:]
-    return lab == (1 + int(np.argmax(sizes)))
+from inrjax.data.masks import largest_component
 
 
 def frame_scores(masks: np.ndarray, labels: np.ndarray, min_area_px: float = 8.0) -> dict[str, np.ndarray]:

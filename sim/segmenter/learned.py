@@ -33,13 +33,13 @@ import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 
-from sim import ultrasound as us
-from sim.unet import UNetConfig, make_unet
+from sim.imaging import ultrasound as us
+from sim.segmenter.unet import UNetConfig, make_unet
 
 # Orbax logs every save/restore at INFO through absl.
 logging.getLogger("absl").setLevel(logging.WARNING)
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "assets" / "segmenter_unet"
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent.parent / "assets" / "segmenter_unet"
 _GEOMETRY_FIELDS = ("depth_mm", "opening_angle_rad", "radius_mm")
 
 

@@ -30,9 +30,10 @@ import numpy as np
 from flax import struct
 
 from sim import breathing as br
-from sim import phantom as ph
-from sim import segmenter as seg
-from sim import ultrasound as us
+from sim.anatomy.base import Anatomy
+from sim.anatomy.presets import Preset
+from sim.segmenter import emulated as seg
+from sim.imaging import ultrasound as us
 
 Range = tuple[float, float]
 
@@ -121,17 +122,17 @@ def _rot(axis: int, a: jax.Array) -> jax.Array:
     return R.at[i, i].set(c).at[j, j].set(c).at[i, j].set(-s).at[j, i].set(s)
 
 
-def sample_pose(key: jax.Array, vol: ph.Volunteer, breath: br.BreathingParams, cfg: PoseConfig):
+def sample_pose(key: jax.Array, vol: Anatomy, breath: br.BreathingParams, cfg: PoseConfig):
     """One random probe pose: ``(patient_T_P [4, 4] mm, t_s [], speed_mm_s [], lifted [])``."""
     u = jax.random.uniform(key, (9,))
     span = lambda r, x: r[0] + (r[1] - r[0]) * x  # noqa: E731
-    a, b = ph.aorta_start_end(vol)
+    a, b = vol.aorta_start_end()
     p = a + span(cfg.along, u[0]) * (b - a)
     x, y = p[0] + span(cfg.lateral_mm, u[1]), p[1]
     t = span(cfg.t_s, u[2])
     lifted = u[3] < cfg.lift_prob
     dz = jnp.where(lifted, span(cfg.lift_mm, u[4]), -span(cfg.press_mm, u[4]))
-    z = ph.skin_z(vol, x, y) + br.skin_offset_mm(breath, t) + dz
+    z = vol.skin_z(x, y) + br.skin_offset_mm(breath, t) + dz
     T = us.probe_pose_down(x, y, z, jnp.deg2rad(span(cfg.yaw_deg, u[5])))
     tilt = _rot(0, jnp.deg2rad(span(cfg.tilt_deg, u[6]))) @ _rot(1, jnp.deg2rad(span(cfg.tilt_deg, u[7])))
     T = T.at[:3, :3].set(T[:3, :3] @ tilt)
@@ -156,7 +157,7 @@ def _frames_of(vol, breath, keys, us_cfg: us.UltrasoundConfig, pose_cfg: PoseCon
     return jax.vmap(one)(keys)
 
 
-def simulate_frames(presets: list[ph.Preset], n_per_volunteer: int, key: jax.Array,
+def simulate_frames(presets: list[Preset], n_per_volunteer: int, key: jax.Array,
                     us_cfg: us.UltrasoundConfig, pose_cfg: PoseConfig = PoseConfig(),
                     chunk: int = 16, progress=None) -> Frames:
     """``n_per_volunteer`` frames of each preset's volunteer at poses from ``pose_cfg``.

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-ASSET = Path(__file__).parent / "assets" / "iiwa14.xml"
+ASSET = Path(__file__).resolve().parent.parent / "assets" / "iiwa14.xml"
 
 # DH parameters of the iiwa 14 R820 (standard convention, T = Rz(q) Tz(d) Rx(alpha)), m / rad.
 DH_D = np.array([0.36, 0.0, 0.42, 0.0, 0.40, 0.0, 0.126])
