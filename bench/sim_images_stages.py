@@ -2,7 +2,7 @@
 
 Issue 3 asks for near-linear gain over 8 vmapped volunteers; one frame each (the robot
 loop's granularity) gives about 4x on the H100. This times the stages of
-:func:`sim.ultrasound.simulate_frame` separately, one frame per volunteer, so the stage
+:func:`sim.imaging.ultrasound.simulate_frame` separately, one frame per volunteer, so the stage
 whose time grows with V (work) can be told from the ones that stay flat (launch latency):
 
   scanlines   phantom queries along the rays (tissue class, aorta sdf, texture) [L, S]

@@ -3,12 +3,12 @@
     python bench/sim_rollout.py --frames 600 --px 128 --volunteers 1 [8 32] [--host-loop auto|on|off]
         [--timesteps 0.002 0.004 ...] [--solver-iterations N] [--ls-iterations N] [--sdf-segments K]
 
-Two paths, as :func:`sim.rollout.rollout_sweep` runs them:
+Two paths, as :func:`sim.robot.rollout.rollout_sweep` runs them:
 
 * ``one_program`` (``--host-loop off``): ``jit(vmap(rollout))``, the whole loop (a
   ``lax.scan`` of frames around the ``lax.scan`` of physics substeps) one program over
   random volunteers (the GPU case).
-* ``host_loop`` (``--host-loop on``): :func:`sim.rollout.run_host_loop`'s loop, one
+* ``host_loop`` (``--host-loop on``): :func:`sim.robot.loop.run_host_loop`'s loop, one
   compiled frame step (substeps a ``lax.scan``) called ``frames`` times from Python; several
   volunteers are ``vmap``-ed inside the frame step. It is what the pipeline runs on CPU,
   where it is several times faster than the one-program path (see ``run_host_loop``).
@@ -51,7 +51,7 @@ def _one_program(rollout, keys, vols, breaths):
 
 
 def _host_loop(rollout, keys, vols, breaths):
-    """``(compile_s, wall_s)`` of :func:`sim.rollout.run_host_loop`'s loop: init and frame
+    """``(compile_s, wall_s)`` of :func:`sim.robot.loop.run_host_loop`'s loop: init and frame
     steps compiled ahead (timed as compile), then one frame-step call per frame and the
     logs stacked (timed as the run). One volunteer runs the unbatched steps, as the
     pipeline does; several are ``vmap``-ed inside each step."""

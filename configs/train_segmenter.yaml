@@ -1,9 +1,9 @@
-# Train the learned aorta segmenter (sim/unet.py) on simulated frames only, then score it and
+# Train the learned aorta segmenter (sim/segmenter/unet.py) on simulated frames only, then score it and
 # the emulated segmenter (sim.segmenter settings of configs/sim/default.yaml) on the same frames
 # of held-out volunteers (seeds never used for training) and of V1 / V2.
 #
-#   python -m sim.segmenter_train                                  # this config
-#   python -m sim.segmenter_train install_to=sim/assets/segmenter_unet   # the shipped checkpoint
+#   python -m sim.segmenter.train                                  # this config
+#   python -m sim.segmenter.train install_to=sim/assets/segmenter_unet   # the shipped checkpoint
 #
 # Device and runtime (measured, the shipped checkpoint): CPU, the shared 2 cores (load 6-8 from
 # other jobs), 2026-12-14: 18.6 min wall = frames 6.8 min (1536 training + 400 held-out at 128 px;
@@ -11,7 +11,7 @@
 # Reaches (held-out frames; aorta frames = truth >= 8 px): learned Dice 0.947 mean / 0.965 pooled,
 # 0.0 % failed frames, 0 false alarms; emulated (sim.segmenter of configs/sim/default.yaml) on the
 # same frames: Dice 0.729 / 0.859, 9.1 % failed. V1: 0.949 vs 0.674, V2: 0.950 vs 0.781.
-# Writes to the run directory: checkpoint/ (orbax; sim/learned_segmenter.py reads it),
+# Writes to the run directory: checkpoint/ (orbax; sim/segmenter/learned.py reads it),
 # metrics.json, history.json. Use it in the robot loop with sim.segmenter.kind=learned
 # sim.segmenter.checkpoint=<run dir>/checkpoint.
 defaults:

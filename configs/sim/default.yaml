@@ -1,4 +1,4 @@
-# Robot side of the simulated sweep (sim/rollout.py RolloutConfig.from_dict keys).
+# Robot side of the simulated sweep (sim/robot/rollout.py RolloutConfig.from_dict keys).
 # Run: sim.rollout.rollout_sweep(RolloutConfig.from_dict(<this>), vol, breath, key); timing:
 # bench/sim_rollout.py. On the shared 2-core CPU (2026-12-14) the frame step compiles in
 # ~32 s and this sweep (128 px images, host frame loop) runs at 2.8 simulated s per wall s.
@@ -40,10 +40,10 @@ ultrasound:
   n_samples: 256
   sdf_segments: 0        # 32: aorta sdf over the 32 segments nearest the image plane, ~1.7x faster frames, checked exact; 0: all (every table)
 segmenter:
-  kind: emulated         # emulated (failures as configured below) | learned (sim/unet.py network)
+  kind: emulated         # emulated (failures as configured below) | learned (sim/segmenter/unet.py network)
   checkpoint: null       # learned: orbax checkpoint dir; null = the shipped sim/assets/segmenter_unet
   threshold: 0.5         # learned: aorta probability above which a pixel is aorta
-  # emulated: failure rates per frame at rest (sim/segmenter.py)
+  # emulated: failure rates per frame at rest (sim/segmenter/emulated.py)
   drop_rate: 0.02
   under_rate: 0.05
   over_rate: 0.05

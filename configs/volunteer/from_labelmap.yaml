@@ -2,7 +2,7 @@
 # places it), scanned by the simulated robot like a parametric one:
 #   python -m inrjax volunteer=from_labelmap volunteer.path=seg.nii.gz
 #   python -m sim volunteer=from_labelmap volunteer.path=seg.nii.gz 'volunteer.labels={aorta: 1, body: 2}'
-# sim/labelmap_load.py builds it: the aorta's sdf (sub-voxel, smooth) and mesh from its
+# sim/anatomy/labelmap_load.py builds it: the aorta's sdf (sub-voxel, smooth) and mesh from its
 # label, the skin from the body outline (or a dome fitted over the labels when the map has
 # no body label), the sweep starting over the aorta's cranial end. Loading takes seconds.
 # Ids below are TotalSegmentator v2 `total` ids; a table on the command line is merged

@@ -76,7 +76,7 @@ class UltrasoundConfig:
       sdf_segments: aorta segments nearest the image plane that its sdf is evaluated over
         (:meth:`sim.anatomy.phantom.Volunteer.aorta_sdf_in_plane`; 0 = all). Exact while a frame's
         :func:`sdf_margin_mm` is at least :data:`sim.anatomy.base.SDF_EXACT_BELOW_MM`, which
-        :func:`sim.rollout.rollout_sweep` checks (V1 and V2 need at most 23 of 63). Default 0:
+        :func:`sim.robot.rollout.rollout_sweep` checks (V1 and V2 need at most 23 of 63). Default 0:
         the same images in other float rounding (~3e-6) would be new sweeps, and every
         table was made on the full sdf; 32 makes a frame ~1.7x faster on the CPU.
     """

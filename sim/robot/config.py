@@ -66,7 +66,7 @@ class RolloutConfig:
     def from_dict(cls, d: dict[str, Any]) -> "RolloutConfig":
         """From the plain keys of ``configs/sim/*.yaml``. ``segmenter.kind`` (``emulated`` |
         ``learned``) picks the segmenter; ``checkpoint`` / ``threshold`` go to the learned
-        one, the other keys to :class:`sim.segmenter.SegmenterConfig`."""
+        one, the other keys to :class:`sim.segmenter.emulated.SegmenterConfig`."""
         d = dict(d)
         if isinstance(d.get("segmenter"), dict):
             s = dict(d["segmenter"])

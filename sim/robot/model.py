@@ -1,7 +1,7 @@
 """The KUKA LBR iiwa 14 R820 with a convex probe: model loading, kinematics, ``E_T_P``.
 
 MuJoCo (and everything in this module except :func:`E_T_P_mm` and
-:data:`W_T_PATIENT_MM`) works in metres; :mod:`sim.rollout` converts to mm at the
+:data:`W_T_PATIENT_MM`) works in metres; :mod:`sim.robot.rollout` converts to mm at the
 ``Sweep`` boundary (DESIGN.md, "Units and frames").
 
 Frames: ``W`` robot base (z up), ``E`` flange (DH frame 7), ``P`` probe tip (centre of

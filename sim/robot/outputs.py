@@ -20,7 +20,7 @@ from sim.robot.loop import MM, FrameLog
 def summarize(logs: FrameLog) -> dict[str, float]:
     """Acceptance numbers of one rollout (issue 4): force tracking after contact, centring,
     coverage, breathing in the AP trajectory; and the segmenter's quality in the loop
-    (:mod:`sim.segmenter_metrics` over the same frames: Dice of aorta frames, failed frames)."""
+    (:mod:`sim.segmenter.metrics` over the same frames: Dice of aorta frames, failed frames)."""
     from sim.segmenter import metrics as segmenter_metrics
 
     lg = jax.tree_util.tree_map(np.asarray, logs)

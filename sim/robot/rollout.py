@@ -2,10 +2,10 @@
 
 One rollout is one jitted program (``make_rollout(cfg) -> rollout(key, vol, breath)``):
 an outer ``lax.scan`` over ultrasound frames, each an inner ``lax.scan`` of ``mjx.step``
-physics substeps under Cartesian impedance control (:mod:`sim.control`), then a B-mode
-frame (:func:`sim.ultrasound.simulate_frame`) at the probe pose, its segmentation
-(the emulated :func:`sim.segmenter.segment`, or with ``learned_segmenter`` set the trained
-network of :mod:`sim.learned_segmenter`, called inside the same jitted step) and one
+physics substeps under Cartesian impedance control (:mod:`sim.robot.control`), then a B-mode
+frame (:func:`sim.imaging.ultrasound.simulate_frame`) at the probe pose, its segmentation
+(the emulated :func:`sim.segmenter.emulated.segment`, or with ``learned_segmenter`` set the trained
+network of :mod:`sim.segmenter.learned`, called inside the same jitted step) and one
 visual-servo update on that mask that sets the probe's lateral / longitudinal velocity
 for the next frame. It is pure in ``(key, vol, breath)``,
 so ``jit(vmap(rollout))`` runs a cohort of volunteers in one program.

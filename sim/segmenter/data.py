@@ -7,7 +7,7 @@ from the aorta's cranial end (hiatus) to past the bifurcation, a lateral offset,
 and tilt, the face pressed ``press_mm`` into the moving skin (probe pressure: the sim
 conforms the wall layers to the face, so the tissue above the aorta is compressed by that
 much) or, for a few frames, lifted off it (air, no image); at a random time of the
-breathing. The label is :func:`sim.ultrasound.label_image` (1 = aorta with the iliacs,
+breathing. The label is :func:`sim.imaging.ultrasound.label_image` (1 = aorta with the iliacs,
 outer wall included), emptied for lifted frames (nothing is imaged through air). The IVC
 is not a class of its own: it is background, and, lying 24-32 mm beside the aorta, it is
 in nearly every frame, so it is the hard negative the network sees most.
@@ -220,7 +220,7 @@ def augment(image: jax.Array, label: jax.Array, key: jax.Array, cfg: AugmentConf
       dynamic_range_db: the simulator's log-compression range, dB (converts dB to image units).
     Returns:
       ``(image [H, W] float32, label [H, W] int32)``; the fan (``image > 0``) is unchanged
-      and in-fan pixels stay at least :data:`sim.ultrasound.FAN_FLOOR`.
+      and in-fan pixels stay at least :data:`sim.imaging.ultrasound.FAN_FLOOR`.
     """
     x = image.astype(jnp.float32)
     fan = x > 0

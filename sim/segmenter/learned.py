@@ -1,7 +1,7 @@
-"""The learned segmenter behind the interface of :mod:`sim.segmenter`, and its checkpoints.
+"""The learned segmenter behind the interface of :mod:`sim.segmenter.emulated`, and its checkpoints.
 
 ``make_segment(cfg, ultrasound) -> segment(label_true, image, key, motion_speed_mm_s)``
-loads a trained :mod:`sim.unet` once (host I/O when the rollout is built) and returns a
+loads a trained :mod:`sim.segmenter.unet` once (host I/O when the rollout is built) and returns a
 pure function of the frame that closes over the parameters, so the robot loop calls the
 network inside its jitted frame step and servos on its mask. ``label_true``, ``key`` and
 the speed are ignored: the mask depends on the image alone.
@@ -83,7 +83,7 @@ def load(path: str | os.PathLike) -> tuple[UNetConfig, dict, dict]:
       CheckpointError: no such directory, or not a segmenter checkpoint written by :func:`save`.
     """
     path = Path(path).expanduser().absolute()
-    hint = ("train one with `python -m sim.segmenter_train` (configs/train_segmenter.yaml) or "
+    hint = ("train one with `python -m sim.segmenter.train` (configs/train_segmenter.yaml) or "
             "pass sim.segmenter.checkpoint=<dir>; null means the shipped "
             f"{DEFAULT_CHECKPOINT}")
     if not path.is_dir():
@@ -128,7 +128,7 @@ def make_probability(unet: UNetConfig, params, trained_size: tuple[int, int]):
 
 def make_segment(cfg: LearnedSegmenterConfig, ultrasound: us.UltrasoundConfig):
     """``segment(label_true, image [H, W], key, motion_speed_mm_s) -> [H, W] int32`` mask
-    (1 = aorta), the interface of :func:`sim.segmenter.segment` minus its static config."""
+    (1 = aorta), the interface of :func:`sim.segmenter.emulated.segment` minus its static config."""
     unet, params, meta = load(cfg.path)
     _check_geometry(meta["ultrasound"], ultrasound, cfg.path)
     size = (int(meta["ultrasound"]["height_px"]), int(meta["ultrasound"]["width_px"]))

@@ -1,10 +1,10 @@
 """Train the learned aorta segmenter on simulated frames only, and score it on held-out
-volunteers against the emulated segmenter (``python -m sim.segmenter_train``, Hydra,
+volunteers against the emulated segmenter (``python -m sim.segmenter.train``, Hydra,
 ``configs/train_segmenter.yaml``).
 
 ``make_train(unet, train, augment, dynamic_range_db) -> (init, step, run_chunk)``: a pure
 ``step(state, images, labels, key) -> (state, losses)`` draws its batch by index from the
-frames (device arrays), augments every frame (:func:`sim.segmenter_data.augment`, vmapped)
+frames (device arrays), augments every frame (:func:`sim.segmenter.data.augment`, vmapped)
 and takes an AdamW step on cross-entropy + soft Dice; ``run_chunk`` is
 ``steps_per_chunk`` of them as one ``lax.scan``. Keys: step ``s`` uses ``fold_in(key, s)``,
 so both give the same parameters.
@@ -12,13 +12,13 @@ so both give the same parameters.
 :func:`fit` runs the chunks on an accelerator, but on XLA:CPU calls the jitted step from
 the host: there a ``lax.scan`` around the step runs about 7x slower per step than the
 step alone (measured on the shared 2 cores, 128 px, batch 16: 5.0 s vs 0.72 s), as the
-rollout's frame loop does (:func:`sim.rollout.run_host_loop`).
+rollout's frame loop does (:func:`sim.robot.loop.run_host_loop`).
 
 :func:`run` is the whole job as a plain function: simulate (or load cached) frames of the
 training volunteers (``random`` preset ranges, ``data.train_seeds``) and of the held-out
 ones (``data.eval_seeds`` plus the named presets, e.g. V1/V2; no seed in both), train,
-checkpoint (orbax, :mod:`sim.learned_segmenter`), score both segmenters on the same
-held-out frames (:mod:`sim.segmenter_metrics`), write ``metrics.json``.
+checkpoint (orbax, :mod:`sim.segmenter.learned`), score both segmenters on the same
+held-out frames (:mod:`sim.segmenter.metrics`), write ``metrics.json``.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ import optax
 from flax import struct
 
 from sim.segmenter import learned as ls
-from sim.anatomy import presets
+from sim.anatomy import presets as presets_lib
 from sim.segmenter import emulated as seg
 from sim.segmenter import data as sd
 from sim.segmenter import metrics as sm
@@ -197,8 +197,8 @@ def evaluate(prob, threshold: float, emulated: seg.SegmenterConfig, sets: dict[s
 # ----------------------------------------------------------------------------- the job
 
 
-def _presets(seeds: dict) -> list[presets.Preset]:
-    return [presets.random_preset(s) for s in range(int(seeds["start"]), int(seeds["start"]) + int(seeds["count"]))]
+def _presets(seeds: dict) -> list[presets_lib.Preset]:
+    return [presets_lib.random_preset(s) for s in range(int(seeds["start"]), int(seeds["start"]) + int(seeds["count"]))]
 
 
 def _cached_frames(cache_dir: Path | None, tag: dict, make) -> sd.Frames:
@@ -305,7 +305,7 @@ def main() -> None:
     def _main(cfg) -> None:
         hc = HydraConfig.get()
         d = OmegaConf.to_container(cfg, resolve=True)
-        d["command"] = " ".join(["python -m sim.segmenter_train", *hc.overrides.task])
+        d["command"] = " ".join(["python -m sim.segmenter.train", *hc.overrides.task])
         run(d, hc.runtime.output_dir)
 
     _main()

@@ -85,7 +85,7 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
     size = sum(f.stat().st_size for f in ls.DEFAULT_CHECKPOINT.rglob("*") if f.is_file())
     assert size < 2_000_000
     unet, params, meta = ls.load(ls.DEFAULT_CHECKPOINT)
-    assert meta["command"].startswith("python -m sim.segmenter_train")
+    assert meta["command"].startswith("python -m sim.segmenter.train")
     train_seeds = set(meta["metrics"]["train_seeds"])
     assert not train_seeds & set(meta["metrics"]["eval_seeds"])
     # fresh frames of a volunteer it never saw, at the rollout's 128 px (issue: Dice >= 0.85)

@@ -13,7 +13,7 @@ from sim.anatomy import base
 from sim.anatomy import phantom as ph
 from sim.anatomy import phantom_sample as ps
 from sim.anatomy import presets
-from sim.anatomy import tissue
+from sim.anatomy.tissue import Tissue
 from sim.imaging import ultrasound as us
 
 CFG = us.UltrasoundConfig(width_px=64, height_px=64, n_lines=48, n_samples=160)
@@ -87,8 +87,8 @@ def test_image_statistics(vol, still):
     pts = us.pixel_points_probe(CFG) @ np.asarray(T)[:3, :3].T + np.asarray(T)[:3, 3]
     tis = np.asarray(jax.jit(lambda v, *a: v.tissue_at(*a))(vol, pts))
     fan = calibration.fan_mask(CFG.geometry())
-    lumen = tis == tissue.Tissue.AORTA_LUMEN
-    tissue = fan & (tis == tissue.Tissue.VISCERA)
+    lumen = tis == Tissue.AORTA_LUMEN
+    tissue = fan & (tis == Tissue.VISCERA)
     assert lumen.sum() > 10 and img[lumen].mean() < img[tissue].mean() - 0.2
     assert img[fan].min() > 0 and np.all(img[~fan] == 0) and img.max() <= 1.0
     # Behind the vertebral body's bright front (6 mm in) vs beside the spine, same depths.
