@@ -20,10 +20,12 @@ log = logging.getLogger(__name__)
 def rollout_inputs(volunteer: dict | None, sim_cfg: dict | None):
     """``(volunteer, RolloutConfig, key, mode)`` of the robotic sweep that :func:`simulate` runs
     (also for tools that re-run it with its frame log: experiments.mask_error)."""
-    from sim import rollout, volunteers
+    from inrjax.metrics.diameter import max_diameter
+    from sim.anatomy import volunteers
+    from sim.robot.config import RolloutConfig
 
-    v = volunteers.build(volunteer)  # parametric preset or CT label map
-    rcfg = rollout.RolloutConfig.from_dict(dict(sim_cfg or {}))
+    v = volunteers.build(volunteer, measure=max_diameter)  # parametric preset or CT label map
+    rcfg = RolloutConfig.from_dict(dict(sim_cfg or {}))
     key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
     mode = (dict(volunteer or {}).get("breathing") or {}).get("mode", "free")
     return v, rcfg, key, mode
@@ -35,7 +37,9 @@ def simulate(volunteer: dict | None, sim_cfg: dict | None, cache_dir: str | None
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    from sim import robot, rollout
+    import sim
+    from sim.robot import model as robot
+    from sim.robot import rollout
 
     v, rcfg, key, mode = rollout_inputs(volunteer, sim_cfg)
 
@@ -48,7 +52,7 @@ def simulate(volunteer: dict | None, sim_cfg: dict | None, cache_dir: str | None
     inputs = {"volunteer": volunteer, "sim": dict(sim_cfg or {})}
     if (volunteer or {}).get("path"):  # a label map: its bytes, not just its name
         inputs["volunteer_file"] = file_digest(volunteer["path"])
-    ckey = cache_key(inputs, source_digest(Path(rollout.__file__).parent))
+    ckey = cache_key(inputs, source_digest(Path(sim.__file__).parent))
     sweep, hit = cached_sweep(cache_dir, ckey, roll)
     if hit:
         log.info("simulated sweep from the cache (%s)", ckey)
