@@ -37,7 +37,7 @@ def paper_sweep(frames: int, px: int, start_y_mm: float = 0.0, breathing_mm: flo
 
 def holdout_split(sweep, every: int = 4):
     """``(train_mask, held_mask)`` as the pipeline draws them (every 4th frame held out)."""
-    from inrjax.pipeline import holdout_mask
+    from inrjax.breathing.selection import holdout_mask
 
     held = holdout_mask(sweep.num_frames, every)
     return ~held, held
@@ -168,8 +168,8 @@ def _foreground(fit_apply, state, grid: Grid, chunk: int) -> np.ndarray:
 
 def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0, chunk: int = 262144) -> dict:
     """The pipeline's radius check: the field's foreground on a grid over the trained region,
-    zeroed outside coverage, per-slice equivalent radius against the truth (``pipeline.run``)."""
-    from inrjax.pipeline import equivalent_radius_mm
+    zeroed outside coverage, per-slice equivalent radius against the truth (``inrjax.app.run.run``)."""
+    from inrjax.metrics.holdout import equivalent_radius_mm
 
     key = (id(sweep), spacing_mm, np.asarray(train_mask).tobytes())
     if key not in _GRIDS:  # the grid and the coverage are the sweep's, not the fit's: once
@@ -181,7 +181,7 @@ def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0
         _GRIDS[key] = grid, coverage_mask(sweep.W_T_I[train_mask], fan, grid)
     grid, covered = _GRIDS[key]
     fg = np.where(covered, _foreground(fit_apply, state, grid, chunk), 0.0)
-    r = equivalent_radius_mm(fg, grid)
+    r = equivalent_radius_mm(fg, grid.spacing_mm)
     return {"radius_mean_mm": float(r.mean()), "radius_error_mm": float(abs(r.mean() - RADIUS_MM)),
             "radius_max_abs_error_mm": float(np.abs(r - RADIUS_MM).max())}
 

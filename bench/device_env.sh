@@ -25,7 +25,7 @@ python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upg
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 MUJOCO_GL=egl XLA_PYTHON_CLIENT_PREALLOCATE=false
 _chk=$(python3 -c "
 import jax, flax, optax, orbax.checkpoint, scipy, skimage, matplotlib, hydra, mujoco, mujoco.mjx, trimesh
-import inrjax.pipeline, sim.rollout, inrjax.mesh.cubes, inrjax.io.figures
+import inrjax.app.run, sim.robot.rollout, inrjax.mesh.cubes, inrjax.io.figures
 print('device_env ok: jax', jax.__version__, jax.devices(), 'flax', flax.__version__, 'mujoco', mujoco.__version__)
 " 2>&1) || { echo "$_chk" | tail -5; echo "device_env: import check failed"; return 1; }
 echo "$_chk" | grep -v -i warp

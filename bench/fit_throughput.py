@@ -76,7 +76,7 @@ def accuracy(model: ModelConfig, args) -> dict:
     """Held-out Dice / PSNR after ``acc_steps`` pixel-batch steps (cosine 1e-3 -> 1e-4)."""
     from inrjax.inr.data import make_fit_data
     from inrjax.inr.loop import run_fit
-    from inrjax.pipeline import evaluate_holdout
+    from inrjax.metrics.holdout import evaluate_holdout
 
     sweep, _ = common.paper_sweep(args.acc_frames, args.acc_px)
     train_mask, held = common.holdout_split(sweep)

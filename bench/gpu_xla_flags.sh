@@ -4,7 +4,7 @@
 # 1. Rollout (issue 4): MJX's Newton solver and its line search are lax.while_loops; on the GPU
 #    each iteration's predicate goes to the host. "graphs" captures while loops and conditionals
 #    in CUDA graphs (command buffers) so the predicate stays on the device; "hostloop" runs the
-#    frame loop from Python (sim.rollout.run_host_loop), as the pipeline does on the CPU.
+#    frame loop from Python (sim.robot.loop.run_host_loop), as the pipeline does on the CPU.
 # 2. Fit step (issue 8): the SIREN's sine is a separate fusion after each cuBLAS gemm (its
 #    activations go through HBM). "triton_any" lets XLA emit any gemm as a Triton fusion, which
 #    can take the bias + sine epilogue into the gemm kernel.

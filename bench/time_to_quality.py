@@ -1,6 +1,6 @@
 """Time to quality: fit wall time until the analytic tube's radius is within 0.5 mm.
 
-Not a test. Quality is measured as the pipeline measures it (``inrjax.pipeline.run``): the
+Not a test. Quality is measured as the pipeline measures it (``inrjax.app.run.run``): the
 field's foreground probability on a 1 mm grid over the trained region, zeroed outside coverage,
 per-slice equivalent radius (``equivalent_radius_mm``), mean against the true 10 mm; plus
 held-out Dice/PSNR (``evaluate_holdout``). After every compiled chunk the fit is checked; the
@@ -59,7 +59,7 @@ def preset(name: str, args, num_slots: int):
 
 
 def run(name: str, args, sweep, train_mask, held) -> dict:
-    from inrjax.pipeline import evaluate_holdout
+    from inrjax.metrics.holdout import evaluate_holdout
 
     print(f"  {name:10s} building and compiling", flush=True)  # a stall shows where it is
     data = make_fit_data(sweep, train_mask=train_mask)

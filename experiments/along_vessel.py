@@ -22,9 +22,9 @@ def sweeps(volunteers: list[str], seeds: list[int]):
     """``(name, sweep, truth)`` of each volunteer preset and random seed, free breathing."""
     from hydra import compose, initialize_config_dir
 
-    from inrjax.app import run as run_lib
-    from inrjax.__main__ import CONFIG_DIR
+    from inrjax.app.cli import CONFIG_DIR
     from inrjax.app.config import register, to_typed
+    from inrjax.app.run import load_sweep
 
     register()
     runs = [(v, [f"volunteer={v}"]) for v in volunteers] + [
@@ -32,7 +32,7 @@ def sweeps(volunteers: list[str], seeds: list[int]):
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
         for name, ov in runs:
             cfg = to_typed(compose("config", overrides=["experiment=motion_vs_gating", "breathing=motion", *ov]))
-            sweep, truth = pipeline.load_data(cfg)
+            sweep, truth = load_sweep(cfg)
             yield name, sweep, truth
 
 

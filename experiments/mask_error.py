@@ -4,7 +4,7 @@ through the widest part of the aneurysm, split by what QC did with them.
 
     python -m experiments.mask_error multirun/table1_seeds8/v2/0 [--widest 0.15]
 
-Re-simulates the job's sweep (its ``config.json``, through :func:`inrjax.pipeline.rollout_inputs`;
+Re-simulates the job's sweep (its ``config.json``, through :func:`inrjax.app.simulate.rollout_inputs`;
 the same seed gives the same frames) with the rollout's frame log, which holds every frame's
 true label image next to the segmenter's mask; the job's ``selection.npz`` says which frames
 trained and which QC flagged.
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from inrjax.app.config import to_typed
-from inrjax.pipeline import rollout_inputs
+from inrjax.app.simulate import rollout_inputs
 
 
 def frame_areas(job: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -28,7 +28,7 @@ def frame_areas(job: Path) -> tuple[np.ndarray, np.ndarray]:
     from sim.robot import rollout as ro
 
     cfg = to_typed(json.loads((job / "config.json").read_text()))
-    v, rcfg, key, _ = rollout_inputs(cfg)
+    v, rcfg, key, _ = rollout_inputs(cfg.volunteer, cfg.sim)
     _, logs = ro.rollout_sweep(rcfg, v.vol, v.breath, key, metadata={}, host_loop=True)
     keep = np.asarray(logs.keep, bool)
     mask, label = np.asarray(logs.mask)[keep] > 0, np.asarray(logs.label)[keep] > 0

@@ -23,7 +23,9 @@ from experiments.results import find_runs
 from inrjax.app.config import as_dict, to_typed
 from inrjax.grid import Grid
 from inrjax.io.results import write_json
-from inrjax.pipeline import score_methods, truth_max_diameter
+from inrjax.io import writers
+from inrjax.metrics.scoring import score_methods
+from inrjax.metrics.truth import truth_max_diameter
 from inrjax.types import Mesh
 
 
@@ -83,7 +85,10 @@ def rescore(run_dir: Path, overrides: list[str]) -> dict:
     if truth is not None:  # measured again: the diameter measure may have changed since the run
         truth_diameter, at_end = truth_max_diameter(truth)
         metrics.update(truth_max_diameter_imaged_mm=truth_diameter, truth_max_diameter_imaged_at_end=at_end)
-    new = score_methods(cfg, run_dir, grid, inr, comp if cfg.baseline.enabled else None, truth, truth_diameter)
+    new, meshes = score_methods(cfg.mesh, cfg.metrics, grid, inr, comp if cfg.baseline.enabled else None, truth,
+                                truth_diameter, compounding_mesh_method=cfg.baseline.mesh_method)
+    for stem, mesh in meshes.items():
+        writers.write_mesh(run_dir / stem, mesh)
     metrics.setdefault("methods_before_rescore", metrics.get("methods"))
     metrics.update(new)
     metrics["rescored_with"] = overrides

@@ -1,5 +1,5 @@
 # Robot side of the simulated sweep (sim/robot/rollout.py RolloutConfig.from_dict keys).
-# Run: sim.rollout.rollout_sweep(RolloutConfig.from_dict(<this>), vol, breath, key); timing:
+# Run: sim.robot.rollout.rollout_sweep(RolloutConfig.from_dict(<this>), vol, breath, key); timing:
 # bench/sim_rollout.py. On the shared 2-core CPU (2026-12-14) the frame step compiles in
 # ~32 s and this sweep (128 px images, host frame loop) runs at 2.8 simulated s per wall s.
 # Reaches (v1, free breathing): force 5 +- 1 N in >= 95 % of frames, aorta centred within

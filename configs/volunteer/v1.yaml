@@ -1,5 +1,5 @@
 # Volunteer v1: slim, 50 mm infrarenal AAA, calm breathing (4 s, 8 mm skin AP).
-# Plain keys; sim.phantom.load_preset reads them (a scalar = a fixed value, [lo, hi] = a range).
+# Plain keys; sim.anatomy.presets.load_preset reads them (a scalar = a fixed value, [lo, hi] = a range).
 name: v1
 seed: 1
 anatomy:

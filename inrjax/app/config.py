@@ -123,7 +123,7 @@ def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
     of range refused with a :class:`~inrjax.settings.SettingError` naming them)."""
     if isinstance(cfg, DictConfig):
         cfg = OmegaConf.to_container(cfg, resolve=True)
-    cfg = {k: v for k, v in cfg.items() if k != "hydra"}
+    cfg = upgrade({k: v for k, v in cfg.items() if k != "hydra"})
     known = {f.name for f in dataclasses.fields(Config)}
     out = {}
     for k, v in cfg.items():
@@ -139,6 +139,16 @@ def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:
         else:
             out[k] = v
     return Config(**out)
+
+
+def upgrade(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A run's ``config.json`` written before 2026-12-23 in today's layout: the motion model's
+    ``breathing.motion_<x>`` keys are ``motion.<x>`` now; everything else kept as it is."""
+    breathing = dict(cfg.get("breathing") or {})
+    moved = {k[len("motion_"):]: breathing.pop(k) for k in list(breathing) if k.startswith("motion_")}
+    if not moved:
+        return cfg
+    return {**cfg, "breathing": breathing, "motion": {**moved, **(cfg.get("motion") or {})}}
 
 
 def as_dict(cfg: Config) -> dict[str, Any]:
