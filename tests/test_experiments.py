@@ -30,8 +30,10 @@ REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 EXPERIMENTS = sorted(p.stem for p in (CONFIGS / "experiment").glob("*.yaml"))
 config_lib.register()
+# The smoke runs test the plumbing, not the fit: a 60-step tiny fit (the paper preset's lr 3e-5
+# above all) may leave the label head at the class prior, which a real run reports by exit 3.
 TINY = ["debug=tiny", "progress=false", "sampling.write_nifti=false", "sampling.write_mha=false",
-        "data.save_sweep=false"]
+        "data.save_sweep=false", "allow_label_collapse=true"]
 
 
 @pytest.fixture(scope="module")

@@ -176,7 +176,7 @@ def test_collapsed_label_head_writes_its_outputs_and_ends_non_zero(tmp_path):
     """With ``semantic_lambda = 0`` the label head gets no gradient: it stays at its initial,
     near-uniform logits (cross-entropy near ln 2 = 0.69 nats), far above half the prior's entropy
     (a 10 mm tube in a 64 x 64 fan: H(p) under 0.5 nats), so ``label_collapsed`` is set."""
-    cfg = _typed("progress=false", "data=synthetic", "breathing=none", "baseline=none", "train.steps=200",
+    cfg = _typed("progress=false", "data=synthetic", "breathing=none", "baseline=none", "train.steps=20",
                  "train.semantic_lambda=0", "data.num_frames=16", "sampling.spacing_mm=2")
     with pytest.raises(pipeline.LabelCollapsedError, match="allow_label_collapse=true"):
         pipeline.run(cfg, tmp_path / "refused")
