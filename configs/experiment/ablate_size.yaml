@@ -4,7 +4,7 @@
 #
 #   python -m inrjax -m experiment=ablate_size
 #   python -m experiments.tables ablation multirun/ablate_size/<date>/<time> --readme experiments/README.md
-#   python -m experiments.figures.ablations multirun/ablate_size/<date>/<time> --out experiments/figures/ablate_size.png
+#   python -m experiments.figures.ablations multirun/ablate_size/<date>/<time> --out results/figures/ablate_size.png
 #
 # Runtime: about 2.2 min per job on 2 shared CPU cores (3 seeds in one vmapped fit, cached
 #   sweep; 2026-12-14). Expected numbers: the ablation tables of experiments/README.md.

@@ -11,7 +11,7 @@
 #
 #   python -m inrjax -m experiment=motion_vs_gating
 #   python -m experiments.tables motion_vs_gating multirun/motion_vs_gating/<date>/<time> --readme experiments/README.md
-#   python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out experiments/figures/motion_vs_gating.png
+#   python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out results/figures/motion_vs_gating.png
 #
 # Runtime (2 shared CPU cores, 2026-12-15, the 560-frame sweeps cached): about 65 s a motion
 #   job, 45-80 s a gated or uncompensated one; 16.4 min of job time for the 15 jobs.

@@ -1,6 +1,6 @@
 """Ablation curves: INR metrics (seed mean ± std) against the swept value of an ablation multirun.
 
-    python -m experiments.figures.ablations multirun/ablate_encoding/<date>/<time> --out experiments/figures/ablate_encoding.png
+    python -m experiments.figures.ablations multirun/ablate_encoding/<date>/<time> --out results/figures/ablate_encoding.png
 
 With two swept keys (e.g. depth x width) the first is the x axis and the second gives one line each.
 """

@@ -1,6 +1,6 @@
 """Roughness and accuracy bars of Table I: compounding vs INR per cell.
 
-    python -m experiments.figures.bars multirun/table1/<date>/<time> --out experiments/figures/bars.png
+    python -m experiments.figures.bars multirun/table1/<date>/<time> --out results/figures/bars.png
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def value(method: dict, key: str) -> tuple[float, float]:
 
 
 def main(argv=None) -> None:
-    runs, out = runs_and_out(argv, __doc__, "experiments/figures/bars.png")
+    runs, out = runs_and_out(argv, __doc__, "results/figures/bars.png")
     runs = table1_order(runs)
     x = np.arange(len(runs))
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)

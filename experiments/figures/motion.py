@@ -1,7 +1,7 @@
 """motion_vs_gating bars: per volunteer, the INR with exhale gating, all frames uncompensated,
 and all frames with the motion model, learned and (where run) with the true w (issue 10).
 
-    python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out experiments/figures/motion_vs_gating.png
+    python -m experiments.figures.motion multirun/motion_vs_gating/<date>/<time> --out results/figures/motion_vs_gating.png
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def cell(method: dict, key: str) -> float:
 
 
 def main(argv=None) -> None:
-    runs, out = runs_and_out(argv, __doc__, "experiments/figures/motion_vs_gating.png")
+    runs, out = runs_and_out(argv, __doc__, "results/figures/motion_vs_gating.png")
     vols = by_volunteer(runs)
     x = np.arange(len(vols))
     modes_present = [m for m in COMPENSATION if any(m in v for v in vols.values())]

@@ -1,6 +1,6 @@
 """Paper Figs. 6-7: 3D renders of every Table I cell's reconstructions beside the ground truth.
 
-    python -m experiments.figures.renders multirun/table1/<date>/<time> --out experiments/figures/renders.png
+    python -m experiments.figures.renders multirun/table1/<date>/<time> --out results/figures/renders.png
 
 One row per run, columns: ground truth (in the imaged region), compounding, INR. Reads the run's
 ``truth_mesh.ply``, ``mesh_compounding.ply`` and ``mesh.ply``; rendered offscreen with matplotlib
@@ -36,7 +36,7 @@ def shaded(mesh: trimesh.Trimesh, colour: str, light=(0.3, -0.5, 0.8)) -> tuple[
 
 
 def main(argv=None) -> None:
-    runs, out = runs_and_out(argv, __doc__, "experiments/figures/renders.png")
+    runs, out = runs_and_out(argv, __doc__, "results/figures/renders.png")
     runs = table1_order(runs)
     fig = plt.figure(figsize=(10, 3.2 * len(runs)))
     for i, r in enumerate(runs):

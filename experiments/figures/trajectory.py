@@ -1,6 +1,6 @@
 """Paper Fig. 5: the probe's AP trajectory in both scan modes with the training frames marked.
 
-    python -m experiments.figures.trajectory multirun/table1/<date>/<time> --out experiments/figures/trajectory.png
+    python -m experiments.figures.trajectory multirun/table1/<date>/<time> --out results/figures/trajectory.png
 
 Reads each run's ``selection.npz`` (timestamps, probe trajectory in W mm, training mask).
 """
@@ -15,7 +15,7 @@ from experiments.results import table1_order
 
 
 def main(argv=None) -> None:
-    runs, out = runs_and_out(argv, __doc__, "experiments/figures/trajectory.png")
+    runs, out = runs_and_out(argv, __doc__, "results/figures/trajectory.png")
     runs = table1_order([r for r in runs if (r.path / "selection.npz").exists()])
     if not runs:
         raise SystemExit("no run with selection.npz (and a probe trajectory) under the given paths")

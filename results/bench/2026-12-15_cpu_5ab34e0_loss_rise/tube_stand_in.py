@@ -1,6 +1,6 @@
 """Does the paper network's training loss drift up under a long constant-lr slice schedule? CPU.
 
-    python bench/results/2026-12-15_cpu_s13_loss_rise/tube_stand_in.py DTYPE LR_FINAL_FACTOR EPOCHS FRAMES PX [WIDTH] [SPECKLE]
+    python results/bench/2026-12-15_cpu_5ab34e0_loss_rise/tube_stand_in.py DTYPE LR_FINAL_FACTOR EPOCHS FRAMES PX [WIDTH] [SPECKLE]
 """
 import sys, time, json, dataclasses
 from pathlib import Path
