@@ -1,10 +1,11 @@
-"""Rebuild every table of ``experiments/README.md`` and every figure from the newest multiruns.
+"""Rebuild every experiment page's tables and every figure from the newest multiruns.
 
-    python -m experiments.report [--root multirun] [--readme experiments/README.md] [--figures experiments/figures]
+    python -m experiments.report [--root multirun] [--pages results/experiments] [--figures results/figures]
 
 For each experiment with a finished run under ``<root>/<experiment>/`` (the newest directory
-holding ``metrics.json`` files), writes its table into the README block of that name and its
-figures as PNGs. Experiments never run are skipped and listed. Reads results files only.
+holding ``metrics.json`` files), writes its table into the block of that name on its page,
+``<pages>/<experiment>.md`` (the variants below go to the page of the experiment they ran), and
+its figures as PNGs. Experiments never run are skipped and listed. Reads results files only.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window",
              "ablate_budget", "ablate_slab")
 
 
-# motion_vs_gating variants: README block (= multirun folder) -> the command that made them
+# motion_vs_gating variants: page block (= multirun folder) -> the command that made them
 MOTION_EXTRA = {
     "motion_vs_gating_heldout": "python -m inrjax -m experiment=motion_vs_gating volunteer=random "
                                 "volunteer.seed=S volunteer.name=sS breathing=motion,exhale   # S = 7, 8, 11",
@@ -76,14 +77,14 @@ def newest_run(root: Path, experiment: str) -> Path | None:
     return max(cands, key=lambda d: max(m.stat().st_mtime for m in d.rglob("metrics.json"))) if cands else None
 
 
-def extra_blocks(kind: str, blocks: dict[str, str], root: Path, readme: Path) -> list[str]:
+def extra_blocks(kind: str, blocks: dict[str, str], root: Path, pages: Path) -> list[str]:
     """Write a ``kind`` table of every multirun under ``root/<block>`` (all, not the newest) into
-    the README block of that name, quoting its command; returns the blocks written."""
+    the block of that name on its experiment's page, quoting its command; returns the blocks written."""
     done = []
     for name, command in blocks.items():
         d = root / name
         if d.exists() and any(d.rglob("metrics.json")):
-            tables.main([kind, str(d), "--name", name, "--readme", str(readme), "--command", command])
+            tables.main([kind, str(d), "--name", name, "--pages", str(pages), "--command", command])
             done.append(name)
     return done
 
@@ -91,8 +92,8 @@ def extra_blocks(kind: str, blocks: dict[str, str], root: Path, readme: Path) ->
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--root", type=Path, default=Path("multirun"))
-    ap.add_argument("--readme", type=Path, default=Path("experiments/README.md"))
-    ap.add_argument("--figures", type=Path, default=Path("experiments/figures"))
+    ap.add_argument("--pages", type=Path, default=tables.PAGES, help="folder of the experiments' pages")
+    ap.add_argument("--figures", type=Path, default=Path("results/figures"))
     a = ap.parse_args(argv)
     done, skipped = [], []
     nc = newest_run(a.root, "no_compensation")
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         if d is None:
             skipped.append(exp)
             continue
-        args = ["table1", str(d), "--name", exp, "--readme", str(a.readme),
+        args = ["table1", str(d), "--name", exp, "--pages", str(a.pages),
                 "--command", f"python -m inrjax -m experiment={exp}"]
         if nc is not None and exp == "table1":
             args[2:2] = ["--no-comp", str(nc)]
@@ -110,10 +111,10 @@ def main(argv: list[str] | None = None) -> int:
         renders.main([str(d), "--out", str(a.figures / f"{exp}_renders.png")])
         bars.main([str(d), "--out", str(a.figures / f"{exp}_bars.png")])
         done.append(exp)
-    done += extra_blocks("table1", TABLE1_EXTRA, a.root, a.readme)
+    done += extra_blocks("table1", TABLE1_EXTRA, a.root, a.pages)
     if nc is not None:
         t1 = newest_run(a.root, "table1")
-        tables.main(["no_compensation", str(nc), "--readme", str(a.readme),
+        tables.main(["no_compensation", str(nc), "--pages", str(a.pages),
                      "--command", "python -m inrjax -m experiment=no_compensation"]
                     + (["--table1", str(t1)] if t1 else []))
         done.append("no_compensation")
@@ -123,17 +124,17 @@ def main(argv: list[str] | None = None) -> int:
     if d is None:
         skipped.append("motion_vs_gating")
     else:
-        tables.main(["motion_vs_gating", str(d), "--readme", str(a.readme),
+        tables.main(["motion_vs_gating", str(d), "--pages", str(a.pages),
                      "--command", "python -m inrjax -m experiment=motion_vs_gating"])
         motion.main([str(d), "--out", str(a.figures / "motion_vs_gating.png")])
         done.append("motion_vs_gating")
-    done += extra_blocks("motion_vs_gating", MOTION_EXTRA, a.root, a.readme)
+    done += extra_blocks("motion_vs_gating", MOTION_EXTRA, a.root, a.pages)
     for exp in ABLATIONS:
         d = newest_run(a.root, exp)
         if d is None:
             skipped.append(exp)
             continue
-        tables.main(["ablation", str(d), "--name", exp, "--readme", str(a.readme),
+        tables.main(["ablation", str(d), "--name", exp, "--pages", str(a.pages),
                      "--command", f"python -m inrjax -m experiment={exp}"])
         ablations.main([str(d), "--out", str(a.figures / f"{exp}.png")])
         done.append(exp)
@@ -142,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         if d is None:
             skipped.append(exp)
             continue
-        tables.main([kind, str(d), *options, "--name", exp, "--readme", str(a.readme),
+        tables.main([kind, str(d), *options, "--name", exp, "--pages", str(a.pages),
                      "--command", f"python -m inrjax -m experiment={exp}"])
         done.append(exp)
     print(f"\nreport: wrote {', '.join(done) or 'nothing'}; not run yet: {', '.join(skipped) or 'none'}")

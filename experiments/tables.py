@@ -1,10 +1,14 @@
-"""Markdown tables and the paper's findings from finished runs; writes ``experiments/README.md``.
+"""Markdown tables and the paper's findings from finished runs; writes each experiment's page.
 
     python -m experiments.tables table1 multirun/table1/<date>/<time> [--no-comp multirun/no_compensation/...]
     python -m experiments.tables ablation multirun/ablate_encoding/<date>/<time>
     python -m experiments.tables motion_vs_gating multirun/motion_vs_gating/<date>/<time>
     python -m experiments.tables selection multirun/select_encoding/<date>/<time> [--key inr.num_freqs]
-    add --readme experiments/README.md to put the table (between its markers) into the README
+
+Each writes its table into the experiment's page, ``results/experiments/<experiment>.md`` (the
+runs' ``experiment``), between the markers ``<!-- BEGIN name -->`` and ``<!-- END name -->``
+(``--name``, default: the experiment), leaving the rest of the page as it is; ``--page PATH``
+writes another file, ``--pages DIR`` another folder of pages, ``--no-page`` only prints.
 
 Every number comes from the runs' ``metrics.json``; nothing here is typed by hand.
 """
@@ -363,16 +367,26 @@ def run_facts(runs: list[Run]) -> str:
             f"{total / 60:.1f} min of job time in all{note} (commit {', '.join(shas)})")
 
 
-def put_in_readme(readme: Path, name: str, body: str) -> None:
-    """Replace the block between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` (append if absent)."""
+PAGES = Path("results/experiments")
+
+
+def page_path(pages: Path, experiment: str) -> Path:
+    """The result page of ``experiment``: ``<pages>/<experiment>.md``."""
+    return pages / f"{experiment}.md"
+
+
+def put_in_page(page: Path, name: str, body: str, title: str | None = None) -> None:
+    """Replace the block between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` (append if
+    absent); a new page starts with ``# title`` (default: its file name)."""
     from inrjax.io.atomic import write_text
 
-    text = readme.read_text() if readme.exists() else "# Experiments\n"
+    text = page.read_text() if page.exists() else f"# {title or page.stem}\n"
     begin, end = f"<!-- BEGIN {name} -->", f"<!-- END {name} -->"
     block = f"{begin}\n{body.strip()}\n{end}"
     pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + f"\n\n{block}\n"
-    write_text(readme, text)
+    page.parent.mkdir(parents=True, exist_ok=True)
+    write_text(page, text)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -381,9 +395,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("runs", nargs="+", help="run or multirun directories")
     ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
     ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
-    ap.add_argument("--readme", type=Path, help="write the table into this README, between its markers")
-    ap.add_argument("--name", help="README block name (default: the kind, or the experiment name)")
-    ap.add_argument("--command", default="", help="the command that made the runs, quoted in the README")
+    ap.add_argument("--page", type=Path, help="write the table into this file, between its markers "
+                    "(default: <pages>/<experiment>.md)")
+    ap.add_argument("--pages", type=Path, default=PAGES, help="folder of the experiments' pages (default: %(default)s)")
+    ap.add_argument("--no-page", action="store_true", help="print the table only")
+    ap.add_argument("--name", help="block name (default: the runs' experiment, else the kind)")
+    ap.add_argument("--command", default="", help="the command that made the runs, quoted in the page")
     ap.add_argument("--key", default="inr.num_freqs", help="selection: the swept key to choose")
     ap.add_argument("--criterion", default="assd_mm", help="selection: the INR metric to minimise")
     a = ap.parse_args(argv)
@@ -409,12 +426,13 @@ def main(argv: list[str] | None = None) -> int:
         body = f"`{a.command}`\n\n{facts}\n\n{body}"
     else:
         body = f"{facts}\n\n{body}"
-    name = a.name or (runs[0].config.get("experiment") if a.kind in ("ablation", "selection") else a.kind)
+    experiment = runs[0].config.get("experiment") or a.kind
+    name = a.name or experiment
     if a.kind in ("ablation", "selection"):
         body = f"### {name}\n\n{body}"
     print(body)
-    if a.readme:
-        put_in_readme(a.readme, name, body)
+    if not a.no_page:
+        put_in_page(a.page or page_path(a.pages, experiment), name, body)
     return 0
 
 

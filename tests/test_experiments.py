@@ -133,14 +133,21 @@ def run_first_grid_point(experiment: str, cache: Path, out: Path) -> None:
     assert saved["methods"].keys() == m["methods"].keys()
 
 
-def test_readme_block_and_figures_from_results(table1_dir, tmp_path):
+def test_page_block_and_figures_from_results(table1_dir, tmp_path, monkeypatch):
     from experiments.figures import bars, renders, trajectory
 
-    readme = tmp_path / "README.md"
-    readme.write_text("# Experiments\n\nintro\n\n<!-- BEGIN table1 -->\nSTALE-BLOCK\n<!-- END table1 -->\n\ntail\n")
-    assert tables.main(["table1", str(table1_dir / "table1"), "--readme", str(readme)]) == 0
-    text = readme.read_text()
+    page = tmp_path / "table1.md"
+    page.write_text("# table1\n\nintro\n\n<!-- BEGIN table1 -->\nSTALE-BLOCK\n<!-- END table1 -->\n\ntail\n")
+    assert tables.main(["table1", str(table1_dir / "table1"), "--page", str(page)]) == 0
+    text = page.read_text()
     assert "STALE-BLOCK" not in text and "intro" in text and "tail" in text and "| V1 |" in text
+    # without --page: the experiment's own page under results/experiments/, created with its title
+    monkeypatch.chdir(tmp_path)
+    assert tables.main(["table1", str(table1_dir / "table1"), "--name", "table1_variant"]) == 0
+    text = (tmp_path / "results" / "experiments" / "table1.md").read_text()
+    assert text.startswith("# table1\n") and "<!-- BEGIN table1_variant -->" in text and "| V1 |" in text
+    assert tables.main(["table1", str(table1_dir / "table1"), "--no-page", "--pages", str(tmp_path / "p")]) == 0
+    assert not (tmp_path / "p").exists()
     for mod, name in ((trajectory, "traj.png"), (renders, "renders.png"), (bars, "bars.png")):
         mod.main([str(table1_dir / "table1"), "--out", str(tmp_path / name)])
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -178,16 +185,17 @@ def test_rescore_remeshes_from_saved_fields(table1_dir, tmp_path):
     assert (d / "config.json").read_text() == written
 
 
-def test_report_rebuilds_readme_and_figures(table1_dir, tmp_path):
+def test_report_rebuilds_pages_and_figures(table1_dir, tmp_path):
     from experiments import report
 
     import shutil
 
     shutil.copytree(table1_dir / "table1", tmp_path / "mr" / "table1" / "run")
-    readme = tmp_path / "README.md"
-    assert report.main(["--root", str(tmp_path / "mr"), "--readme", str(readme),
+    pages = tmp_path / "pages"
+    assert report.main(["--root", str(tmp_path / "mr"), "--pages", str(pages),
                         "--figures", str(tmp_path / "fig")]) == 0
-    assert "<!-- BEGIN table1 -->" in readme.read_text()
+    assert sorted(p.name for p in pages.iterdir()) == ["table1.md"]
+    assert "<!-- BEGIN table1 -->" in (pages / "table1.md").read_text()
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == [
         "table1_bars.png", "table1_renders.png", "table1_trajectory.png"]
 

@@ -6,13 +6,13 @@
 # vmapped in each job.
 #
 #   python -m inrjax -m experiment=ablate_budget
-#   python -m experiments.tables selection multirun/ablate_budget/<date>/<time> --key train.steps --criterion abs_diameter_error_mm --readme experiments/README.md
+#   python -m experiments.tables selection multirun/ablate_budget/<date>/<time> --key train.steps --criterion abs_diameter_error_mm
 #
 # Runtime (2 shared CPU cores, seeds 3, 2026-12-15): 35.6 min of job time for the 6 jobs (fits
 #   about 1, 4 and 10.5 min), the sweeps from perfect_masks' cache. Result (that run): ASSD falls
 #   with the budget (V1 0.35 -> 0.28 mm, V2 0.63 -> 0.34 mm; compounding 0.34 / 0.30), the
 #   diameter error does not (caliper +1.2 to +1.4 mm at every budget; moment ellipse +0.4 to
-#   +1.0 mm): the INR's diameter excess is not under-training (experiments/README.md).
+#   +1.0 mm): the INR's diameter excess is not under-training (results/experiments/ablate_budget.md).
 defaults:
   - /experiment/perfect_masks
 experiment: ablate_budget

@@ -7,7 +7,7 @@
 # collapse there (volume -8 %, HD95 12.9 mm). 3 fit seeds vmapped in each job.
 #
 #   python -m inrjax -m experiment=ablate_slab
-#   python -m experiments.tables ablation multirun/ablate_slab/<date>/<time> --name ablate_slab --readme experiments/README.md
+#   python -m experiments.tables ablation multirun/ablate_slab/<date>/<time>
 #
 # Runtime (2 shared CPU cores, seeds 3, 2026-12-15): 12.0 min for the 8 jobs, the sweeps from
 #   perfect_masks' cache. Result (that run): at 2 mm INR ASSD 0.29 / 0.29 mm (V1 / V2; planes

@@ -8,16 +8,16 @@
 # the conventional way, by marching cubes of its volume (ablate_mesh crosses the two).
 #
 #   python -m inrjax -m experiment=table1
-#   python -m experiments.tables table1 multirun/table1/<date>/<time> --readme experiments/README.md
+#   python -m experiments.tables table1 multirun/table1/<date>/<time>
 #
 # Three fit seeds per job (seeds: 3, vmapped in one program): one fit's maximum diameter moves
 #   by ~0.6 mm (sd) between seeds, so the tables give seed mean +- sd.
-#   With seeds=8 (12.6 min; `table1_seeds8` in experiments/README.md) INR ASSD is no worse than
+#   With seeds=8 (12.6 min; `table1_seeds8` in results/experiments/table1.md) INR ASSD is no worse than
 #   compounding's in 4/4 cells (V2 breath-hold 0.45 +- 0.05 vs 0.45 mm).
 # Runtime (2 shared CPU cores, fast preset, seeds 3): 8.6 min for the 4 jobs, simulating the
 #   sweeps first included (2026-12-15, commit 78ba867).
 # Sweeps: 84 mm over the whole aneurysm (configs/config.yaml; breath-hold 140 s).
-# Expected (that run, 2 mm slabs; experiments/README.md has the whole table): Laplacian
+# Expected (that run, 2 mm slabs; results/experiments/table1.md has the whole table): Laplacian
 #   roughness mean, compounding -> INR, 0.358 -> 0.295 (V1 breath-hold), 0.324 -> 0.273 (V1
 #   free), 0.358 -> 0.317 (V2 breath-hold), 0.332 -> 0.267 mm (V2 free); INR ASSD 0.38, 0.43,
 #   0.48, 0.52 mm (compounding 0.41, 0.51, 0.45, 0.55), Dice 0.96-0.98, volume change +0.4 to

@@ -3,7 +3,7 @@
 # INR and compounding train on them (sim.segmenter.kind=learned, the shipped checkpoint).
 #
 #   python -m inrjax -m experiment=table1_learned
-#   python -m experiments.tables table1 multirun/table1_learned/<date>/<time> --name table1_learned --readme experiments/README.md
+#   python -m experiments.tables table1 multirun/table1_learned/<date>/<time>
 #
 # Runtime (2 shared CPU cores, fast preset, seeds 3, 2026-12-15): 8.2 min for the 4 jobs, the
 #   learned segmenter's sweeps simulated in them. Measured (2 mm slabs, commit 78ba867): INR

@@ -16,7 +16,7 @@
 #   206 / 125 training slices x 1000 epochs), 3.2-5.5 min a job with the sweep's simulation;
 #   sampling at supersample=3 adds ~20 s. The H100 fits at about the same rate (V1 free 133 s
 #   against the H200's 130 s, session 15).
-# Expected (that run, re-meshed with the paper chain; experiments/README.md "Table I (GPU, paper
+# Expected (that run, re-meshed with the paper chain; results/experiments/table1_paper.md "Table I (GPU, paper
 #   preset)"), compounding -> INR, V1 BH / V1 free / V2 BH / V2 free:
 #   roughness mean 0.341 -> 0.321, 0.313 -> 0.429, 0.341 -> 0.318, 0.314 -> 0.306 mm (lower in
 #   three cells; V1 free is rougher); ASSD 0.21 -> 0.27, 0.38 -> 0.54, 0.19 -> 0.23, 4.20 ->

@@ -7,7 +7,7 @@
 # 0.25 mm (p95) of the 2 ms one; the host loop is 2x faster. It is a different sweep, not the
 # same one faster: on Table I's longer sweeps the exhale filter keeps other frames (112 / 119
 # free-breathing training frames against 117 / 125) and single-sweep numbers move as much as
-# between two draws (`table1_fast_physics` in experiments/README.md). Results made with it
+# between two draws (`table1_fast_physics` in results/experiments/table1.md). Results made with it
 # are new results (the sweep cache keys on it).
 defaults:
   - default
