@@ -4,7 +4,7 @@
 #   source bench/device_env.sh .whl_gpu && bash bench/gpu_benches.sh
 # Returns $OUT/{sim_images.txt,sim_rollout.txt,suite.tgz,suite_summary.txt}.
 set -u
-OUT=${OUT:-/tmp/gpu_benches}; mkdir -p "$OUT"
+OUT=${OUT:-$(bash bench/results_dir.sh benches)}; mkdir -p "$OUT"
 cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
 nvidia-smi --query-gpu=name,clocks.sm,power.limit --format=csv

@@ -5,7 +5,7 @@
 #    volunteer does not fill the card?); 2. the precision accuracy fits of fit_throughput (no
 #    throughput part); 3. time to quality of the pixel-batch presets; 4. cohort scaling at 4,096.
 set -u
-OUT=${OUT:-/tmp/gpu_followup}; mkdir -p "$OUT"
+OUT=${OUT:-$(bash bench/results_dir.sh followup)}; mkdir -p "$OUT"
 cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
 run() { local name=$1 lim=$2; shift 2; local t0=$SECONDS

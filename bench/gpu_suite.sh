@@ -8,7 +8,7 @@
 # to $OUT/<stage>.log as it goes and writes $OUT/<stage>.json at its end. The summary at the end
 # is the last lines of each stage's log (its table).
 set -u
-OUT=${OUT:-/tmp/inrjax_suite}
+OUT=${OUT:-$(bash bench/results_dir.sh suite)}
 SCALE=${SCALE:-full}
 mkdir -p "$OUT"
 cd "$(dirname "$0")/.."

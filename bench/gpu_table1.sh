@@ -9,7 +9,7 @@
 # step (tf32, in-fan pixels, H100: bench/NOTES.md) ~4-7 min of fit, 1.1 ms in bf16 (2.3-3.7 min),
 # plus the sweep's simulation (~1 min).
 set -u
-OUT=${OUT:-/tmp/gpu_table1}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
+OUT=${OUT:-$(bash bench/results_dir.sh table1)}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
 # NAME=table1_paper_learned EXTRA=sim.segmenter.kind=learned: the learned-mask row set (issue 11)
 # The experiment sets lr 3e-5, a gradient-norm clip of 1.0, a cosine decay to 3e-7 and keeps the
 # lowest-loss epoch (session 15: the loss falls to epoch 1000, no rise or spike at 256 px; run

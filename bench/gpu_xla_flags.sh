@@ -9,7 +9,7 @@
 #    activations go through HBM). "triton_any" lets XLA emit any gemm as a Triton fusion, which
 #    can take the bias + sine epilogue into the gemm kernel.
 set -u
-OUT=${OUT:-/tmp/gpu_xla_flags}; mkdir -p "$OUT"
+OUT=${OUT:-$(bash bench/results_dir.sh xla_flags)}; mkdir -p "$OUT"
 cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
 GRAPHS="--xla_gpu_enable_command_buffer=+WHILE,+CONDITIONAL --xla_gpu_graph_min_graph_size=1"
