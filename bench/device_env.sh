@@ -18,7 +18,7 @@
 # (mujoco-studio and pyopengl are not imported by the pipeline; pillow and networkx are there.)
 # fonttools (6.7 MB) is downloaded for matplotlib but kept out of .whl_gpu: only matplotlib's PDF/PS
 # backends and dviread import it, and with results/bench/ the working tree would pass the 64 MiB
-# the device tool carries (session 14). Keep it aside, e.g. in .whl_spare/.
+# the device tool carries (2026-12-15, 0ad4b95). Keep it aside, e.g. in .whl_spare/.
 WHEELS=${1:-.whl_gpu}
 python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site "$WHEELS"/*.whl \
   || { echo "device_env: wheel install failed"; return 1; }

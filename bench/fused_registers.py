@@ -2,7 +2,7 @@
 
 Not a test. Issue 8: ``bench/fit_fused.py`` ran 1.5-1.95x slower than XLA on the card, and its
 time rose with block rows and fell with warps, as a register-bound kernel's would. On the device
-machine the resource report could not be read (session 16: JAX 0.11.2's XLA dumps no PTX there
+machine the resource report could not be read (2026-12-16, 4059688: JAX 0.11.2's XLA dumps no PTX there
 and Nsight Compute crashes under Python). This reads it here instead:
 
 1. the two Pallas kernels of ``inrjax.inr.fused_siren.sine_dense`` (forward, and the VJP's

@@ -48,15 +48,15 @@ TABLE1_EXTRA = {
                      "hydra.sweep.dir=multirun/table1_seeds8/V   # V = v1, v2",
     "table1_learned_seeds8": "python -m inrjax -m experiment=table1_learned seeds=8 volunteer=V "
                              "hydra.sweep.dir=multirun/table1_learned_seeds8/V   # V = v1, v2",
-    # the paper preset at session 13's settings (the experiment's defaults before session 15)
+    # the paper preset at the 2026-12-15 (b97717b) settings (the experiment's defaults before 2026-12-15 (7c6a204))
     "table1_paper_lr1e-4": "python -m inrjax -m experiment=table1_paper train.lr=1e-4 train.grad_clip_norm=0 "
                            "train.lr_final_factor=1 train.keep=last sampling.supersample=1",
-    # the paper preset's session 18 fits read at voxel centres (before supersample=3 was its setting)
+    # the paper preset's 2026-12-16 (1b74aa3) fits read at voxel centres (before supersample=3 was its setting)
     "table1_paper_ss1": "python -m inrjax -m experiment=table1_paper sampling.supersample=1 "
                         "hydra.sweep.dir=multirun/table1_paper_ss1/s18",
-    # session 15's free cells (supersample=1, and the code of then: c09e168)
+    # the 2026-12-15 (7c6a204) free cells (supersample=1, and the code of then: c09e168)
     "table1_paper_s15": "python -m inrjax -m experiment=table1_paper scan=free sampling.supersample=1",
-    # the paper preset on 2 mm / 4 mm slabs (session 16): every training point moved off its plane
+    # the paper preset on 2 mm / 4 mm slabs (2026-12-16, 4059688): every training point moved off its plane
     # by U(-slab/2, slab/2) along the frame normal, against the stripes between exhale bundles
     "table1_paper_slab2": "python -m inrjax -m experiment=table1_paper train.slab_mm=2.0 "
                           "sampling.supersample=1 hydra.sweep.dir=multirun/table1_paper_slab2/s16",

@@ -15,7 +15,7 @@
 #
 # Runtime (2 shared CPU cores, 2026-12-15, the 560-frame sweeps cached): about 65 s a motion
 #   job, 45-80 s a gated or uncompensated one; 16.4 min of job time for the 15 jobs.
-# Measured (INR, session 8; results/experiments/motion_vs_gating.md has the tables):
+# Measured (INR, 2026-12-15 (ca8d3b4); results/experiments/motion_vs_gating.md has the tables):
 #   ASSD gating / no compensation / motion / oracle (breathing=motion_oracle, w = truth)
 #   V1 0.50/1.11/0.39/0.40, V2 0.62/1.39/0.38/0.36, R1 0.57/1.36/0.44/0.43,
 #   R2 0.71/1.01/0.37/0.35, R3 0.38/1.02/0.36/0.39 mm: motion beats gating on ASSD 5/5 and on

@@ -8,14 +8,14 @@
 #   returns fields.npz; re-mesh here (about 1 min for the four cells) with
 #   python -m experiments.rescore multirun/table1_paper/<date>/<run> -- mesh.method=paper baseline.mesh_method=cubes
 # Settings: lr 3e-5 with the gradient's global norm clipped to 1.0, a cosine decay to lr x 0.01
-#   over the 1000 epochs, the lowest-loss epoch's parameters kept (train.keep=best, session
-#   15), bf16 hidden layers, and partial-volume sampling (sampling.supersample=3: the field
-#   averaged over 27 points per 1 mm voxel, not read at its centre; session 18).
-# Runtime (NVIDIA H200, 2026-12-16, commit 40a6e4e, checkpoints on; bench/NOTES.md session 18):
+#   over the 1000 epochs, the lowest-loss epoch's parameters kept (train.keep=best,
+#   2026-12-15, 7c6a204), bf16 hidden layers, and partial-volume sampling (sampling.supersample=3: the field
+#   averaged over 27 points per 1 mm voxel, not read at its centre; 2026-12-16 (1b74aa3)).
+# Runtime (NVIDIA H200, 2026-12-16, commit 40a6e4e, checkpoints on; docs/bench-history.md, 2026-12-16 (1b74aa3)):
 #   fit 215 / 146 / 226 / 152 s (V1 breath-hold, V1 free, V2 breath-hold, V2 free: 189 / 117 /
 #   206 / 125 training slices x 1000 epochs), 3.2-5.5 min a job with the sweep's simulation;
 #   sampling at supersample=3 adds ~20 s. The H100 fits at about the same rate (V1 free 133 s
-#   against the H200's 130 s, session 15).
+#   against the H200's 130 s, 2026-12-15 (7c6a204)).
 # Expected (that run, re-meshed with the paper chain; results/experiments/table1_paper.md "Table I (GPU, paper
 #   preset)"), compounding -> INR, V1 BH / V1 free / V2 BH / V2 free:
 #   roughness mean 0.341 -> 0.321, 0.313 -> 0.429, 0.341 -> 0.318, 0.314 -> 0.306 mm (lower in
@@ -30,14 +30,14 @@
 #   volume, ASSD and roughness.
 # Open: the INR's label field is striped across a free-breathing sweep (the exhale frames come in
 #   one bundle per breath, 3-6 mm apart, and the planes constrain it only where they lie). 2 mm
-#   slabs (train.slab_mm=2.0, session 16, at supersample=1; block table1_paper_slab2) lowered
+#   slabs (train.slab_mm=2.0, 2026-12-16 (4059688), at supersample=1; block table1_paper_slab2) lowered
 #   V1 free's roughness to 0.369, still above compounding's 0.313; slabs with supersample=3 are
 #   not yet run on the card.
 # History: lr 1e-3 (the paper's) does not train this network on our sweeps (CPU, 2026-12-14,
 #   V1 breath-hold, 128 x 128 frames, first 10 of the 1000 epochs): the label cross-entropy stays
 #   at the class prior (0.096 nats from epoch 2 on; first-layer omega0 = 1 does the same) and no
 #   voxel reaches p = 0.5, so there is no mesh (metrics.json: label_collapsed). lr 1e-4 trains it
-#   but its loss rises after epoch 100 (session 13, block table1_paper_lr1e-4: roughness 0.59 /
+#   but its loss rises after epoch 100 (2026-12-15, b97717b, block table1_paper_lr1e-4: roughness 0.59 /
 #   0.54 / 0.35 / 0.55, ASSD 2.43 / 0.89 / 2.78 / 2.26 mm); lr 3e-5 with a clip trains it best.
 # inr.dtype=bfloat16 (bf16 hidden matmuls and activations, float32 weights) fits 2.4x faster than
 #   tf32 on the H100 (1.10 vs 2.67 ms a slice step) with held-out Dice and PSNR within 1 % of

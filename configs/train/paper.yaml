@@ -9,7 +9,7 @@ lr_final_factor: 1.0
 semantic_lambda: 1.0
 slab_mm: 0.0  # frames as planes (the paper); > 0: points spread over a slab this thick (mm) along each frame normal
 checkpoint_every: 10
-grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (bench/NOTES.md session 13: the paper network's loss spikes)
-adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (bench/NOTES.md session 14)
-keep: last  # the parameters the fit returns: last (the paper) | best (the lowest-loss epoch's) | ema (bench/NOTES.md session 15)
+grad_clip_norm: 0.0  # > 0: clip the gradient's global norm to this before Adam (docs/bench-history.md, 2026-12-15 (b97717b): the paper network's loss spikes)
+adam_eps: 1.0e-8  # Adam's epsilon (optax's default); larger caps the steps of rarely-moved coordinates (docs/bench-history.md, 2026-12-15 (0ad4b95))
+keep: last  # the parameters the fit returns: last (the paper) | best (the lowest-loss epoch's) | ema (docs/bench-history.md, 2026-12-15 (7c6a204))
 ema_decay: 0.999  # keep=ema: the moving average's decay per step
