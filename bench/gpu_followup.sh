@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# What the first GPU call (2026-12-14, bench/NOTES.md) did not reach, in ~4 min of one device call:
+# What the first GPU call (2026-12-14, docs/bench-history.md) did not reach, in ~4 min of one device call:
 #   source bench/device_env.sh .whl_gpu && bash bench/gpu_followup.sh
 # 1. sim_images with 8 frames per volunteer (is vmapping over volunteers near-linear where one
 #    volunteer does not fill the card?); 2. the precision accuracy fits of fit_throughput (no

@@ -6,7 +6,7 @@
 #   VOLS=v1 SCANS=free bash bench/gpu_table1.sh       (OUT set by the device tool)
 # One cell per call since the sweeps cover the whole aneurysm (2026-12-14, b47a383): the paper schedule
 # is 1000 epochs over 117-125 (free) or 189-206 (breath-hold) training slices, at ~2.1 ms a slice
-# step (tf32, in-fan pixels, H100: bench/NOTES.md) ~4-7 min of fit, 1.1 ms in bf16 (2.3-3.7 min),
+# step (tf32, in-fan pixels, H100: docs/bench-history.md) ~4-7 min of fit, 1.1 ms in bf16 (2.3-3.7 min),
 # plus the sweep's simulation (~1 min).
 set -u
 OUT=${OUT:-$(bash bench/results_dir.sh table1)}; VOLS=${VOLS:-v1,v2}; SCANS=${SCANS:-breath_hold,free}; T1_LIMIT=${T1_LIMIT:-420}
@@ -15,7 +15,7 @@ OUT=${OUT:-$(bash bench/results_dir.sh table1)}; VOLS=${VOLS:-v1,v2}; SCANS=${SC
 # lowest-loss epoch (2026-12-15, 7c6a204: the loss falls to epoch 1000, no rise or spike at 256 px; run
 # then as NAME=table1_paper_lr3e-5_clip1_cos_best EXTRA="... train.keep=best"). 2026-12-15 (b97717b) ran
 # lr 1e-4 (EXTRA="train.lr=1e-4 train.grad_clip_norm=0 train.lr_final_factor=1 train.keep=last").
-# 2026-12-16 (4059688) ran 2 mm slabs on all four cells and 4 mm on the free ones (bench/NOTES.md).
+# 2026-12-16 (4059688) ran 2 mm slabs on all four cells and 4 mm on the free ones (docs/bench-history.md).
 # 2026-12-16 (1b74aa3) ran all four on planes with RESAMPLE=3 (one breath-hold cell a call, T1_LIMIT=400;
 # both free cells in one call, T1_LIMIT=480 RS_LIMIT=45); the experiment now sets
 # sampling.supersample=3. Next: V1 free on 2 mm slabs at supersample=3 (its roughness, 0.429

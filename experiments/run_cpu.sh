@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every CPU experiment in sequence, then the README tables and figures from their results.
+# Every CPU experiment in sequence, then every result page (results/experiments/) and figure (results/figures/) from their results.
 #   bash experiments/run_cpu.sh [experiment ...]      (default: all below; ~1.5 h on 2 cores)
 set -eu
 cd "$(dirname "$0")/.."

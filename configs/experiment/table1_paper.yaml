@@ -41,7 +41,7 @@
 #   0.54 / 0.35 / 0.55, ASSD 2.43 / 0.89 / 2.78 / 2.26 mm); lr 3e-5 with a clip trains it best.
 # inr.dtype=bfloat16 (bf16 hidden matmuls and activations, float32 weights) fits 2.4x faster than
 #   tf32 on the H100 (1.10 vs 2.67 ms a slice step) with held-out Dice and PSNR within 1 % of
-#   float32 after 2,000 steps (bench/NOTES.md, 2026-12-15); set here. inr.dtype=float32 for tf32.
+#   float32 after 2,000 steps (docs/bench-history.md, 2026-12-15); set here. inr.dtype=float32 for tf32.
 defaults:
   - override /inr: paper
   - override /train: paper

@@ -6,4 +6,4 @@ depth: 3
 width: 128
 omega0: 30.0
 hidden_omega0: 30.0
-dtype: float32  # bfloat16: hidden matmuls and activations in bf16 (GPU: 2.4x tf32, accuracy within 1 %; bench/NOTES.md)
+dtype: float32  # bfloat16: hidden matmuls and activations in bf16 (GPU: 2.4x tf32, accuracy within 1 %; docs/bench-history.md)

@@ -6,7 +6,7 @@
 # 5 mm in >= 90 % of frames, sweep from the hiatus to past the bifurcation.
 n_frames: 600            # 60 s at 10 Hz; frames after the end condition are not kept
 frame_rate_hz: 10.0      # ultrasound frames per second (50 physics substeps each)
-timestep_s: 0.002        # MuJoCo step, s (sim=fast_physics: 4 ms, half the cost, another sweep; bench/NOTES.md)
+timestep_s: 0.002        # MuJoCo step, s (sim=fast_physics: 4 ms, half the cost, another sweep; docs/bench-history.md)
 solver_iterations: null  # MuJoCo constraint-solver iterations; null = the MJCF's 1
 ls_iterations: null      # its line-search steps; null = the MJCF's 4
 start_offset_mm: 0.0     # start at the aorta's cranial end (hiatus)
