@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# What the first GPU call (2026-12-14, bench/NOTES.md) did not reach, in ~4 min of one device call:
+# What the first GPU call (2026-12-14, docs/bench-history.md) did not reach, in ~4 min of one device call:
 #   source bench/device_env.sh .whl_gpu && bash bench/gpu_followup.sh
 # 1. sim_images with 8 frames per volunteer (is vmapping over volunteers near-linear where one
 #    volunteer does not fill the card?); 2. the precision accuracy fits of fit_throughput (no
 #    throughput part); 3. time to quality of the pixel-batch presets; 4. cohort scaling at 4,096.
 set -u
-OUT=${OUT:-/tmp/gpu_followup}; mkdir -p "$OUT"
+OUT=${OUT:-$(bash bench/results_dir.sh followup)}; mkdir -p "$OUT"
 cd "$(dirname "$0")/.."
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache XLA_PYTHON_CLIENT_PREALLOCATE=false
 run() { local name=$1 lim=$2; shift 2; local t0=$SECONDS

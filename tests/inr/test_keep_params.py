@@ -21,7 +21,8 @@ from inrjax.data.synthetic import default_geometry, tube_sweep
 from inrjax.inr.data import make_fit_data, stack_fit_data
 from inrjax.inr.loop import compiled
 from inrjax.inr.siren import ModelConfig
-from inrjax.inr.train import FitState, Hyper, TrainConfig, keep_if_best, make_fit
+from inrjax.inr.keep import keep_if_best
+from inrjax.inr.train import FitState, Hyper, TrainConfig, make_fit
 
 TINY = ModelConfig(num_freqs=3, depth=2, width=32)
 SLICES = TrainConfig(batch="slice", epochs=12, lr=1e-2)
