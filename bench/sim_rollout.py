@@ -30,7 +30,7 @@ import time
 
 import jax
 import jax.numpy as jnp
-from omegaconf import OmegaConf
+import yaml
 
 from sim import breathing as br
 from sim.anatomy import phantom_sample as ps
@@ -92,7 +92,7 @@ def main() -> None:
     a = ap.parse_args()
     host_loop = a.host_loop == "on" or (a.host_loop == "auto" and jax.default_backend() == "cpu")
     # the pipeline's robot-loop settings (segmenter failure rates included), at --frames / --px
-    d = OmegaConf.to_container(OmegaConf.load(pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml"))
+    d = yaml.safe_load((pathlib.Path(__file__).parents[1] / "configs/sim/default.yaml").read_text())
     d["n_frames"] = a.frames
     d["ultrasound"].update(width_px=a.px, height_px=a.px, n_lines=a.px // 2, n_samples=2 * a.px)
     if a.sdf_segments is not None:

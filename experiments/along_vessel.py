@@ -20,20 +20,14 @@ import numpy as np
 
 def sweeps(volunteers: list[str], seeds: list[int]):
     """``(name, sweep, truth)`` of each volunteer preset and random seed, free breathing."""
-    from hydra import compose, initialize_config_dir
-
-    from inrjax.app.cli import CONFIG_DIR
-    from inrjax.app.config import register, to_typed
+    from inrjax.app.config import compose_typed
     from inrjax.app.run import load_sweep
 
-    register()
     runs = [(v, [f"volunteer={v}"]) for v in volunteers] + [
         (f"seed {s}", ["volunteer=random", f"volunteer.seed={s}"]) for s in seeds]
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
-        for name, ov in runs:
-            cfg = to_typed(compose("config", overrides=["experiment=motion_vs_gating", "breathing=motion", *ov]))
-            sweep, truth = load_sweep(cfg)
-            yield name, sweep, truth
+    for name, ov in runs:
+        sweep, truth = load_sweep(compose_typed(["experiment=motion_vs_gating", "breathing=motion", *ov]))
+        yield name, sweep, truth
 
 
 def main(argv: list[str] | None = None) -> int:

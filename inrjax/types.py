@@ -13,17 +13,11 @@ from typing import Any, Literal
 
 import numpy as np
 
+from inrjax.data.validation import RIGID_TOL, SweepError, validate_sweep
+
 ProbeKind = Literal["convex", "linear"]
 
-# Tolerance on R^T R = I for a pose to count as rigid: float32 round-off on a
-# pose chain of a few matrices stays far below this, a scaled or sheared
-# matrix does not.
-RIGID_TOL = 1e-4
 UINT8_SCALE = 255.0  # uint8 grey level -> [0, 1]
-
-
-class SweepError(ValueError):
-    """A sweep (or sweep file) is malformed; the message names frame and field."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,9 +143,7 @@ class Sweep:
         Returns:
           ``self``, so calls chain.
         """
-        from inrjax.data import validation  # local: validation imports this module
-
-        validation.validate_sweep(self, require_labels=require_labels)
+        validate_sweep(self, require_labels=require_labels)
         return self
 
 

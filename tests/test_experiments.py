@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from experiments import tables
+from experiments import motion_tables, tables
 from experiments.results import find_runs
 from inrjax.app import config as config_lib
 from inrjax.app import run as run_lib
@@ -226,11 +226,11 @@ def test_motion_vs_gating_table_counts_wins_from_results(tmp_path):
         _fake_run(tmp_path, vol, "none", 1.0, 2.0, rough=0.2)
         _fake_run(tmp_path, vol, "motion_oracle", 0.3, 0.0, rough=0.2)  # the true w: wins everywhere
     runs = find_runs(tmp_path)
-    body = tables.motion_vs_gating_table(runs)
+    body = motion_tables.motion_vs_gating_table(runs)
     assert body.count("\n") == 1 + 4 * 4 and body.index("| V1 |") < body.index("| R1 |")
     assert body.count("motion model with the true w (oracle)") == 4
     assert "(+0.00, -0.10, +0.55)" in body and "(+0.00, -0.80, +0.60)" in body
-    found = {s: ok for s, ok, _ in tables.motion_findings(runs)}
+    found = {s: ok for s, ok, _ in motion_tables.motion_findings(runs)}
     assert found["R2: motion |diameter error| lower than gating's"] is False
     assert found["V1: motion ASSD lower than gating's"] is True
     assert found["motion beats gating on ASSD and diameter error on at least 4 of the 4 volunteers"] is False
@@ -297,3 +297,30 @@ def test_findings_judge_the_seed_ensemble_on_its_own_numbers(tmp_path):
     (tmp_path / "0" / "metrics.json").write_text(json.dumps({"train_frames": 206, "methods": methods}))
     found = {s: ok for s, ok, _ in tables.findings(find_runs(tmp_path))}
     assert not found[f"{cell}: INR seed ensemble roughness lower (mean and median) and ASSD no worse than compounding"]
+
+
+def test_cohort_fits_once_and_equals_each_volunteers_own_run(table1_dir):
+    """``volunteers=[v1,v2]``: one fit for both (six vmapped fits: 2 volunteers x 3 seeds), each
+    volunteer's outputs in its own folder, equal to its own table1 job to the float rounding of
+    a batch padded to the longer sweep (the sweeps are the cached ones, so the data are equal)."""
+    env = {**os.environ, "JAX_PLATFORMS": "cpu", "PYTHONPATH": str(REPO)}
+    out = table1_dir / "cohort"
+    r = subprocess.run([sys.executable, "-m", "inrjax", "experiment=table1", "scan=free", "volunteers=[v1,v2]",
+                        *TINY, f"cache_dir={table1_dir}/cache", f"hydra.run.dir={out}"],
+                       cwd=table1_dir, env=env, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-4000:]
+    cohort = json.loads((out / "cohort.json").read_text())
+    assert cohort["volunteers"] == ["v1", "v2"] and cohort["fits"] == 6
+    assert (out / "summary.md").read_text().count("\n| v") == 2
+    singles = {run.volunteer: run for run in find_runs(table1_dir / "table1") if run.scan == "free"}
+    for vol in ("v1", "v2"):
+        mine, own = json.loads((out / vol / "config.json").read_text()), singles[vol].config
+        assert mine["volunteer"] == own["volunteer"] and mine["train"] == own["train"]
+        m = json.loads((out / vol / "metrics.json").read_text())
+        assert m["train_frames"] == singles[vol].metrics["train_frames"]
+        with np.load(out / vol / "fields.npz") as a, np.load(singles[vol].path / "fields.npz") as b:
+            assert a["inr"].shape == b["inr"].shape
+            # a probability field of a 60-step fit: equal where both are confident, and the
+            # padded batch's rounding moves a voxel's probability by far less than 0.02
+            np.testing.assert_allclose(a["inr"], b["inr"], atol=0.02)
+    assert not (out / "v1" / "checkpoints").exists()  # the cohort's one fit checkpoints in out/

@@ -10,7 +10,7 @@ import numpy as np
 
 from experiments.figures.bars import value
 from experiments.figures.common import legend_below, plt, runs_and_out, save
-from experiments.tables import COMPENSATION, COMPENSATION_NAMES, by_volunteer
+from experiments.motion_tables import COMPENSATION, COMPENSATION_NAMES, by_volunteer
 
 COLOURS = {"exhale": "tab:blue", "none": "tab:gray", "motion": "tab:red", "motion_oracle": "tab:orange"}
 PANELS = (("assd_mm", "ASSD (mm)"), ("hd95_mm", "HD95 (mm)"), ("dice", "Dice"),

@@ -45,6 +45,14 @@ def _main(cfg: DictConfig) -> float | None:
     enable_compilation_cache(typed.cache_dir)
     out_dir = HydraConfig.get().runtime.output_dir
     try:
+        if typed.volunteers:
+            from inrjax.app import cohort
+
+            names = list(typed.volunteers)
+            cfgs = cohort.single_configs(typed, names, _volunteer_config)
+            per = cohort.run_cohort(cfgs, names, out_dir)
+            print(f"\ninrjax cohort '{typed.experiment}' -> {out_dir}\n{cohort.summary_markdown(per)}")
+            return None
         metrics = run_lib.run(typed, out_dir)
     except (SettingError, SweepError, run_lib.RunRefusedError, CheckpointMismatchError) as e:
         _fail(2, e)
@@ -53,6 +61,15 @@ def _main(cfg: DictConfig) -> float | None:
     print(f"\ninrjax run '{typed.experiment}' -> {out_dir}\n{summary_table(metrics)}")
     log.info("outputs in %s", out_dir)
     return metrics.get("radius_error_mm")
+
+
+def _volunteer_config(name: str) -> config_lib.Config:
+    """The config a single run of this job with ``volunteer=name`` would have."""
+    from hydra import compose
+
+    task = [o for o in HydraConfig.get().overrides.task if not o.lstrip("+~").startswith("volunteers=")]
+    task = [o for o in task if not o.lstrip("+~").startswith("volunteer=")]
+    return config_lib.to_typed(compose(config_name="config", overrides=[*task, f"volunteer={name}"]))
 
 
 def refuse_used_run_dir(argv: list[str]) -> str | None:

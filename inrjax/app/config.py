@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
@@ -55,6 +56,10 @@ class Config:
       allow_label_collapse: end with exit status 0 even when the label head collapsed to the
         class prior (``label_collapsed`` in ``metrics.json``); without it the run ends non-zero.
       volunteer, sim: the simulator's groups, free-form here and validated by ``sim/``.
+      volunteers: a cohort, e.g. ``[v1,v2,r1]`` (names of ``configs/volunteer/`` presets): each is
+        simulated and scored as its own run (``volunteer=<name>``, every other setting shared),
+        and all their INRs are fitted as one vmapped program (:mod:`inrjax.app.cohort`); outputs
+        go to one subfolder per volunteer. ``None``: the one ``volunteer``.
     """
 
     experiment: str = "default"
@@ -78,10 +83,15 @@ class Config:
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
     volunteer: dict[str, Any] | None = None
     sim: dict[str, Any] | None = None
+    volunteers: list[str] | None = None
 
     def __post_init__(self):
         settings.integer_at_least("seeds", self.seeds, 1)
         settings.integer_at_least("seed", self.seed, 0)
+        if self.volunteers is not None and (not self.volunteers or not all(
+                isinstance(v, str) and v for v in self.volunteers)):
+            raise settings.SettingError(f"volunteers={self.volunteers!r}: give a non-empty list of volunteer "
+                                        "preset names, e.g. volunteers=[v1,v2]")
         if self.resume_from is not None and not self.checkpoint:
             raise settings.SettingError(f"resume_from={self.resume_from!r} needs checkpoint=true (it resumes "
                                         "from that run's checkpoints)")
@@ -116,6 +126,17 @@ def register() -> None:
     cs.store(name="base_config", node=schema_of(Config))
     for group, cls in GROUPS.items():
         cs.store(group=group, name=f"base_{group}", node=schema_of(cls))
+
+
+def compose_typed(overrides: list[str]) -> Config:
+    """The typed config of ``python -m inrjax <overrides>``, composed from ``configs/`` (for tools
+    and tests that build a run's config without the command line)."""
+    from hydra import compose, initialize_config_dir
+
+    register()
+    configs = str(Path(__file__).resolve().parents[2] / "configs")
+    with initialize_config_dir(config_dir=configs, version_base="1.3"):
+        return to_typed(compose(config_name="config", overrides=list(overrides)))
 
 
 def to_typed(cfg: DictConfig | dict[str, Any]) -> Config:

@@ -21,13 +21,13 @@ from inrjax.io.checkpoints import CheckpointStore
 from inrjax.types import Sweep
 
 
-def build_fit(cfg: Config, sweep: Sweep, data: FitData, motion: MotionConfig | None) -> Fit:
+def build_fit(cfg: Config, sweep: Sweep, data: FitData, motion: MotionConfig | None, num_frames: int | None = None) -> Fit:
     """The compiled fit of ``cfg.inr`` and ``cfg.train`` for ``sweep`` (``motion``: ``breathing=motion``'s
-    correction as it starts, else None)."""
+    correction as it starts, else None; ``num_frames``: a cohort's padded frame count)."""
     model = dataclasses.replace(cfg.inr, num_classes=sweep.num_classes)
     # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
     # (same loss, ~2/3 of the work for a convex probe).
-    return make_fit(model, cfg.train, sweep.num_frames, sweep.image_shape,
+    return make_fit(model, cfg.train, num_frames or sweep.num_frames, sweep.image_shape,
                     pixels_per_slice=int(data.num_pixels) if cfg.train.batch == "slice" else None, motion=motion)
 
 
@@ -46,27 +46,32 @@ def fingerprint(cfg: Config, sweep: Sweep, motion: MotionConfig | None) -> dict[
     return out
 
 
-def checkpoint_store(cfg: Config, out: Path, sweep: Sweep, motion: MotionConfig | None) -> CheckpointStore | None:
+def checkpoint_store(cfg: Config, out: Path, fingerprint: dict[str, Any]) -> CheckpointStore | None:
     """The store the fit saves to (``resume_from``'s when resuming), or None with ``checkpoint=false``."""
     if not cfg.checkpoint:
         return None
     directory = Path(cfg.resume_from) / "checkpoints" if cfg.resume_from else out / "checkpoints"
-    return CheckpointStore(directory, fingerprint(cfg, sweep, motion), every=cfg.train.checkpoint_every)
+    return CheckpointStore(directory, fingerprint, every=cfg.train.checkpoint_every)
 
 
-def fit_seeds(cfg: Config, fit: Fit, data: FitData, motion: MotionConfig | None,
-              store: CheckpointStore | None) -> tuple[list[FitState], list[dict[str, Any]]]:
-    """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...), vmapped in one job.
+def fit_seeds(cfg: Config, fit: Fit, datas: list[FitData], motions: list[MotionConfig | None],
+              store: CheckpointStore | None) -> tuple[list[list[FitState]], list[dict[str, Any]]]:
+    """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...) of each volunteer's
+    ``datas[v]``, all vmapped in one program (one volunteer, one seed: a plain fit).
 
-    Returns one :class:`FitState` per seed and the (seed-mean) chunk history.
+    Every volunteer's seed ``s`` starts from the key a single run of it would use, so a
+    cohort's fits equal its volunteers' single runs (to float rounding of the padded batch).
+    Returns ``states[v][s]`` and the chunk history (the mean over all fits).
     """
-    seeds = cfg.seeds
+    seeds, volunteers = cfg.seeds, len(datas)
     keys = [jax.random.fold_in(jax.random.PRNGKey(cfg.seed + s), 0) for s in range(seeds)]
-    hyper = Hyper.from_config(cfg.train, motion)
     run = dict(checkpoints=store, progress=cfg.progress)
-    if seeds == 1:
-        state, history = run_fit(fit, data, keys[0], hyper, **run)
-        return [state], history
-    stacked = jax.tree.map(lambda x: jnp.stack([x] * seeds), hyper)
-    state, history = run_fit(fit, stack_fit_data([data] * seeds), jnp.stack(keys), stacked, cohort=True, **run)
-    return [jax.tree.map(lambda x, i=i: x[i], state) for i in range(seeds)], history
+    if seeds * volunteers == 1:
+        state, history = run_fit(fit, datas[0], keys[0], Hyper.from_config(cfg.train, motions[0]), **run)
+        return [[state]], history
+    hypers = [Hyper.from_config(cfg.train, m) for m in motions for _ in range(seeds)]
+    stacked = jax.tree.map(lambda *x: jnp.stack(x), *hypers)
+    data = stack_fit_data([d for d in datas for _ in range(seeds)])
+    state, history = run_fit(fit, data, jnp.stack(keys * volunteers), stacked, cohort=True, **run)
+    return [[jax.tree.map(lambda x, i=v * seeds + s: x[i], state) for s in range(seeds)]
+            for v in range(volunteers)], history

@@ -6,6 +6,7 @@ resolved before it starts and written once; what the run estimates goes to ``met
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -13,15 +14,17 @@ from typing import Any
 import numpy as np
 
 from inrjax.app.config import Config, as_dict
-from inrjax.app.fit import build_fit, checkpoint_store, fit_seeds
+from inrjax.app.fit import build_fit, checkpoint_store, fingerprint, fit_seeds
 from inrjax.baselines.labels import compounded_probability
 from inrjax.breathing.selection import breathing_state, holdout_mask, quality_check, select_training_frames
 from inrjax.data import calibration
 from inrjax.data.source import load_data
-from inrjax.inr.data import bounding_box_mm, make_fit_data
+from inrjax.inr.data import FitData, bounding_box_mm, make_fit_data
 from inrjax.inr.diagnostics import label_head_check, motion_metrics
-from inrjax.inr.motion import corrected_poses
+from inrjax.inr.motion import MotionConfig, corrected_poses
 from inrjax.inr.motion_start import starting_motion
+from inrjax.inr.train import Fit, FitState
+from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io import figures, writers
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
@@ -67,16 +70,29 @@ def load_sweep(cfg: Config) -> tuple[Sweep, Truth]:
     return load_data(cfg.data)
 
 
-def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
-    """Run the main job and write its outputs into ``out_dir``; returns the metrics.
+@dataclasses.dataclass
+class Prepared:
+    """One volunteer's run up to the fit: its sweep, frames, breathing state and fit data."""
 
-    Nothing is written until the inputs have loaded.
+    cfg: Config
+    out: Path
+    t_start: float
+    sweep: Sweep
+    truth: Truth
+    held: np.ndarray
+    train_mask: np.ndarray
+    labels: np.ndarray
+    semantic_weight: np.ndarray
+    qc_info: dict[str, Any]
+    breath: np.ndarray | None
+    motion: MotionConfig | None
+    motion_start: dict[str, Any]
+    data: FitData
 
-    Raises:
-      RunRefusedError: ``out_dir`` holds a finished run, or ``resume_from`` holds no checkpoints.
-      LabelCollapsedError: after writing every output, when the label head collapsed and
-        ``allow_label_collapse`` is off.
-    """
+
+def prepare(cfg: Config, out_dir: str | Path) -> Prepared:
+    """Load the sweep (nothing is written before it loads), write ``config.json`` once, and
+    choose the training frames: hold-out, breathing filter, stride, segmentation QC."""
     out = Path(out_dir)
     check_output_dir(cfg, out)
     t_start = time.perf_counter()
@@ -88,8 +104,6 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         from inrjax.data.sweeps import save_sweep
 
         save_sweep(sweep, out / "sweep.npz")  # reusable with data=npz data.path=...
-
-    # Frames: hold-out, breathing filter, stride, segmentation QC.
     held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
     train_mask = select_training_frames(cfg.breathing, sweep, held)
     labels, semantic_weight, qc_info = quality_check(cfg.qc, sweep, train_mask)
@@ -98,17 +112,49 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     breath = breathing_state(cfg.breathing, sweep)
     motion, motion_start = (None, {}) if breath is None else starting_motion(
         cfg.motion, train_sweep, breath, train_mask, truth.motion_w)
-
-    # Fit.
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
-    fit = build_fit(cfg, sweep, data, motion)
-    store = checkpoint_store(cfg, out, sweep, motion)
+    return Prepared(cfg, out, t_start, sweep, truth, held, train_mask, labels, semantic_weight, qc_info, breath,
+                    motion, motion_start, data)
+
+
+def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
+    """Run the main job and write its outputs into ``out_dir``; returns the metrics.
+
+    Nothing is written until the inputs have loaded.
+
+    Raises:
+      RunRefusedError: ``out_dir`` holds a finished run, or ``resume_from`` holds no checkpoints.
+      LabelCollapsedError: after writing every output, when the label head collapsed and
+        ``allow_label_collapse`` is off.
+    """
+    p = prepare(cfg, out_dir)
+    fit = build_fit(cfg, p.sweep, p.data, p.motion)
+    store = checkpoint_store(cfg, p.out, fingerprint(cfg, p.sweep, p.motion))
     t0 = time.perf_counter()
-    states, history = fit_seeds(cfg, fit, data, motion, store)
+    states, history = fit_seeds(cfg, fit, [p.data], [p.motion], store)
+    metrics = finish(p, fit, states[0], history, time.perf_counter() - t0, store)
+    refuse_collapsed(cfg, p.out, metrics)
+    return metrics
+
+
+def refuse_collapsed(cfg: Config, out: Path, metrics: dict[str, Any]) -> None:
+    """Raise :class:`LabelCollapsedError` (outputs already written) unless ``allow_label_collapse``."""
+    if metrics.get("label_collapsed") and not cfg.allow_label_collapse:
+        raise LabelCollapsedError(f"the label head collapsed to the class prior (label_collapsed in "
+                                  f"{out / 'metrics.json'}): no vessel was learned; try a lower train.lr, or "
+                                  "allow_label_collapse=true to accept it")
+
+
+def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str, Any]], fit_seconds: float,
+           store: CheckpointStore | None) -> dict[str, Any]:
+    """Everything after the fit, for one volunteer: sampled volumes, meshes, scores, figures,
+    ``metrics.json`` and ``history.json``; returns the metrics."""
+    cfg, out, sweep, truth, breath = p.cfg, p.out, p.sweep, p.truth, p.breath
+    train_mask, labels = p.train_mask, p.labels
     metrics: dict[str, Any] = {
-        "frames": sweep.num_frames, "train_frames": int(train_mask.sum()), "fit_seconds": time.perf_counter() - t0,
+        "frames": sweep.num_frames, "train_frames": int(train_mask.sum()), "fit_seconds": fit_seconds,
         "final_loss": history[-1]["loss"] if history else None,
-        "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **qc_info,
+        "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **p.qc_info,
     }
     if store is not None and store.restored_step:  # fit_seconds then leaves out the chunks before
         metrics.update(resumed_from=str(store.directory), resumed_after_chunk=store.restored_step)
@@ -118,11 +164,11 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
                        **({"kept_epoch": kept_step // sweep.num_frames} if cfg.train.batch == "slice"
                           else {"kept_step": kept_step}))
     fan = calibration.fan_mask(sweep.geometry)
-    metrics.update(label_head_check(history, labels, train_mask, semantic_weight, fan))
-    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, held, breath) for st in states]))
+    metrics.update(label_head_check(history, labels, train_mask, p.semantic_weight, fan))
+    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, p.held, breath) for st in states]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth.motion_w))
-    metrics.update(motion_start)
+    metrics.update(p.motion_start)
 
     # Sample: the canonical (exhale) field is supported where the corrected frames lie (seed 0's
     # correction); compounding of the same frames uses the same corrected poses.
@@ -170,11 +216,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
     if compounded is not None:
         sections["compounding"] = compounded
     figures.section_figure(out / "section.png", sections, grid.spacing_mm)
-    metrics["total_seconds"] = time.perf_counter() - t_start
+    metrics["total_seconds"] = time.perf_counter() - p.t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
-    if metrics.get("label_collapsed") and not cfg.allow_label_collapse:
-        raise LabelCollapsedError(f"the label head collapsed to the class prior (label_collapsed in "
-                                  f"{out / 'metrics.json'}): no vessel was learned; try a lower train.lr, or "
-                                  "allow_label_collapse=true to accept it")
     return metrics

@@ -1,14 +1,26 @@
 """Validation of a :class:`~inrjax.types.Sweep`: one clear error per kind of bad input.
 
-Every error is a :class:`~inrjax.types.SweepError` whose message names the field
+Every error is a :class:`SweepError` (also ``inrjax.types.SweepError``) whose message names the field
 and, where it applies, the first offending frame index.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from inrjax.types import RIGID_TOL, Sweep, SweepError
+if TYPE_CHECKING:  # annotations only: inrjax.types imports this module
+    from inrjax.types import Sweep
+
+# Tolerance on R^T R = I for a pose to count as rigid: float32 round-off on a
+# pose chain of a few matrices stays far below this, a scaled or sheared
+# matrix does not.
+RIGID_TOL = 1e-4
+
+
+class SweepError(ValueError):
+    """A sweep (or sweep file) is malformed; the message names frame and field."""
 
 
 def _first_bad(mask: np.ndarray) -> int:

@@ -6,7 +6,7 @@ cosine), because it cannot fuse a sine into a cuBLAS gemm. So every pre-activati
 [N, 256] is written to HBM by the gemm and read back by the fusion, forward and backward. On the
 H100 a bf16 paper-model step (batch 43,556, PE L=10 + SIREN 6 x 256) takes 1.066 ms, of which
 the 16 gemms are 0.597 ms, the sines and cosines 0.21 ms and the other elementwise work 0.22 ms
-(bench/NOTES.md, "Issue 8, where a bf16 paper-model step goes"). A 256-wide bf16 gemm does
+(docs/bench-history.md, "Issue 8, where a bf16 paper-model step goes"). A 256-wide bf16 gemm does
 128 FLOP a byte, below the H100's ~300 FLOP/byte ridge, so these layers are bound by bytes
 moved, not by FLOPs; every round trip of ``z`` through HBM that a kernel saves is time saved.
 

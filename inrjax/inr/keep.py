@@ -6,7 +6,7 @@ it never changes the training itself (``params``, the optimiser state, the draws
 - ``"last"``: the final step's parameters (the paper).
 - ``"best"``: those at the end of the epoch with the lowest mean training loss (pixel batches: the
   chunk's). The paper network's loss spikes every few tens of epochs on long schedules and a fit
-  can end inside one (bench/NOTES.md, session 14); this returns the parameters from before it.
+  can end inside one (docs/bench-history.md, 2026-12-15, 0ad4b95); this returns the parameters from before it.
 - ``"ema"``: an exponential moving average of the parameters over the active steps, started as
   a running mean so the initial parameters carry no weight.
 

@@ -40,7 +40,7 @@ class ModelConfig:
         the sine and the loss are float32. ``z`` itself is rounded to bfloat16 by its matmul
         (relative error up to 2^-9), so a hidden sine's argument carries a phase error up to
         ``omega0 |z| 2^-9`` (0.06 rad where ``omega0 z`` is 30 rad). Not the cause of the paper
-        preset's rising training loss: float32 rises alike (bench/NOTES.md, session 13).
+        preset's rising training loss: float32 rises alike (docs/bench-history.md, 2026-12-15, b97717b).
     """
 
     num_freqs: int = 10

@@ -59,10 +59,10 @@ class TrainConfig:
         where the field is otherwise unconstrained.
       grad_clip_norm: clip the gradient's global norm to this before Adam (0: off, the default).
         The paper network's loss spikes and then rises on long constant-lr schedules
-        (bench/NOTES.md, session 13); clipping bounds how far one large gradient moves Adam.
+        (docs/bench-history.md, 2026-12-15, b97717b); clipping bounds how far one large gradient moves Adam.
       adam_eps: Adam's epsilon, added to ``sqrt(v)`` (1e-8, optax's default). A larger one caps
         the step of coordinates whose gradients have been near zero; at 1e-6 the paper network's
-        loss spikes come sooner, not later (bench/NOTES.md, session 14).
+        loss spikes come sooner, not later (docs/bench-history.md, 2026-12-15, 0ad4b95).
       keep: which parameters the fit returns in ``FitState.kept_params`` (:mod:`inrjax.inr.keep`):
         ``"last"`` (the final step's, the paper), ``"best"`` (the end of the epoch with the lowest
         mean training loss; pixel batches: the chunk's) or ``"ema"`` (a moving average).

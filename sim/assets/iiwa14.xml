@@ -21,7 +21,7 @@
        damping implicitly, which keeps the arm stable at this step. One Newton iteration
        (4 line-search steps) solves the single probe/skin contact: full sweeps are bit-identical
        to 4 iterations / 8 steps on the CPU, and on an H100 each substep is 40 % cheaper (every
-       solver loop is a device while loop; bench/NOTES.md, session 11). -->
+       solver loop is a device while loop; docs/bench-history.md, 2026-12-15, eec15fb). -->
   <option timestep="0.002" integrator="Euler" gravity="0 0 -9.81" cone="pyramidal"
           solver="Newton" iterations="1" ls_iterations="4">
     <flag energy="disable"/>

@@ -108,7 +108,7 @@ def load_model(
         lowest point stays at the tip site, so ``E_T_P`` does not change.
       solver_iterations, ls_iterations: overrides of MuJoCo's constraint-solver iterations and
         line-search steps (MJCF: 1 and 4). On a GPU each is a device while loop, most of a
-        latency-bound MJX step (bench/NOTES.md, session 11).
+        latency-bound MJX step (docs/bench-history.md, 2026-12-15, eec15fb).
     """
     m = mujoco.MjModel.from_xml_path(str(ASSET))
     if timestep_s is not None:
