@@ -13,7 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from inrjax.data.validation import RIGID_TOL, SweepError, validate_sweep
+from inrjax.data.validation import SweepError, validate_sweep
 
 ProbeKind = Literal["convex", "linear"]
 

@@ -12,10 +12,17 @@ import sys
 from pathlib import Path
 
 import hydra
+from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from inrjax.app import cohort
 from inrjax.app import config as config_lib
+from inrjax.app import run as run_lib
+from inrjax.app.summary import summary_table
+from inrjax.inr.loop import NonFiniteLossError
+from inrjax.io.checkpoints import CheckpointMismatchError
+from inrjax.io.compile_cache import enable_compilation_cache
 from inrjax.settings import SettingError
 from inrjax.types import SweepError
 
@@ -32,12 +39,6 @@ def _fail(code: int, error: Exception) -> None:
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _main(cfg: DictConfig) -> float | None:
-    from inrjax.app import run as run_lib
-    from inrjax.app.summary import summary_table
-    from inrjax.inr.loop import NonFiniteLossError
-    from inrjax.io.checkpoints import CheckpointMismatchError
-    from inrjax.io.compile_cache import enable_compilation_cache
-
     try:
         typed = config_lib.to_typed(cfg)
     except (SettingError, TypeError) as e:
@@ -46,8 +47,6 @@ def _main(cfg: DictConfig) -> float | None:
     out_dir = HydraConfig.get().runtime.output_dir
     try:
         if typed.volunteers:
-            from inrjax.app import cohort
-
             names = list(typed.volunteers)
             cfgs = cohort.single_configs(typed, names, _volunteer_config)
             per = cohort.run_cohort(cfgs, names, out_dir)
@@ -65,8 +64,6 @@ def _main(cfg: DictConfig) -> float | None:
 
 def _volunteer_config(name: str) -> config_lib.Config:
     """The config a single run of this job with ``volunteer=name`` would have."""
-    from hydra import compose
-
     task = [o for o in HydraConfig.get().overrides.task if not o.lstrip("+~").startswith("volunteers=")]
     task = [o for o in task if not o.lstrip("+~").startswith("volunteer=")]
     return config_lib.to_typed(compose(config_name="config", overrides=[*task, f"volunteer={name}"]))

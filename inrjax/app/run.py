@@ -19,13 +19,14 @@ from inrjax.baselines.labels import compounded_probability
 from inrjax.breathing.selection import breathing_state, holdout_mask, quality_check, select_training_frames
 from inrjax.data import calibration
 from inrjax.data.source import load_data
+from inrjax.data.sweeps import save_sweep
 from inrjax.inr.data import FitData, bounding_box_mm, make_fit_data
 from inrjax.inr.diagnostics import label_head_check, motion_metrics
 from inrjax.inr.motion import MotionConfig, corrected_poses
 from inrjax.inr.motion_start import starting_motion
 from inrjax.inr.train import Fit, FitState
-from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io import figures, writers
+from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
 from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
@@ -64,7 +65,7 @@ def check_output_dir(cfg: Config, out: Path) -> None:
 def load_sweep(cfg: Config) -> tuple[Sweep, Truth]:
     """The data stage: a file or the analytic tube, or (``data=sim``) the simulated robot."""
     if cfg.data.kind == "sim":
-        from inrjax.app.simulate import simulate
+        from inrjax.app.simulate import simulate  # MuJoCo and the simulator load only for data=sim
 
         return simulate(cfg.volunteer, cfg.sim, cfg.cache_dir)
     return load_data(cfg.data)
@@ -101,8 +102,6 @@ def prepare(cfg: Config, out_dir: str | Path) -> Prepared:
     write_json(out / "config.json", as_dict(cfg))
     write_json(out / "env.json", environment())
     if cfg.data.kind == "sim" and cfg.data.save_sweep:
-        from inrjax.data.sweeps import save_sweep
-
         save_sweep(sweep, out / "sweep.npz")  # reusable with data=npz data.path=...
     held = holdout_mask(sweep.num_frames, cfg.data.holdout_every)
     train_mask = select_training_frames(cfg.breathing, sweep, held)

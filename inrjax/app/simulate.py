@@ -12,7 +12,13 @@ import jax
 import numpy as np
 
 from inrjax.data.cache import cache_key, cached_sweep, file_digest, source_digest
+from inrjax.metrics.diameter import max_diameter
 from inrjax.types import Sweep, Truth
+import sim
+from sim.anatomy import volunteers
+from sim.robot import model as robot
+from sim.robot import rollout
+from sim.robot.config import RolloutConfig
 
 log = logging.getLogger(__name__)
 
@@ -20,10 +26,6 @@ log = logging.getLogger(__name__)
 def rollout_inputs(volunteer: dict | None, sim_cfg: dict | None):
     """``(volunteer, RolloutConfig, key, mode)`` of the robotic sweep that :func:`simulate` runs
     (also for tools that re-run it with its frame log: experiments.mask_error)."""
-    from inrjax.metrics.diameter import max_diameter
-    from sim.anatomy import volunteers
-    from sim.robot.config import RolloutConfig
-
     v = volunteers.build(volunteer, measure=max_diameter)  # parametric preset or CT label map
     rcfg = RolloutConfig.from_dict(dict(sim_cfg or {}))
     key = jax.random.fold_in(jax.random.PRNGKey(v.seed), 2)
@@ -37,10 +39,6 @@ def simulate(volunteer: dict | None, sim_cfg: dict | None, cache_dir: str | None
 
     The ground truth is the volunteer's aorta at rest (exhale), in the world frame W.
     """
-    import sim
-    from sim.robot import model as robot
-    from sim.robot import rollout
-
     v, rcfg, key, mode = rollout_inputs(volunteer, sim_cfg)
 
     def roll():

@@ -149,8 +149,6 @@ def w_prior_penalty(params: dict, cfg: MotionConfig) -> jnp.ndarray:
 
 def summary(params: dict, frames: jnp.ndarray | None = None) -> dict:
     """Host-side numbers for ``metrics.json``: ``motion_w`` and the residuals' RMS / max (mm)."""
-    import numpy as np
-
     out = {"motion_w": [float(x) for x in np.asarray(params["w"])]}
     if "delta" in params:
         d = np.asarray(params["delta"])

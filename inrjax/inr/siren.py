@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from inrjax import settings
-from inrjax.inr.encoding import positional_encoding
+from inrjax.inr.encoding import encoded_dim, positional_encoding
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,8 +128,6 @@ def make_field(config: ModelConfig):
 
 def flops_per_point(config: ModelConfig) -> int:
     """Multiply-add FLOPs (x2) of one forward pass through the dense layers."""
-    from inrjax.inr.encoding import encoded_dim
-
     dims = [encoded_dim(config.num_freqs, config.include_input)] + [config.width] * config.depth
     dense = sum(2 * a * b for a, b in zip(dims[:-1], dims[1:]))
     return dense + 2 * config.width * (1 + config.num_classes)

@@ -11,7 +11,9 @@ import dataclasses
 
 import numpy as np
 import trimesh
+from scipy import ndimage
 
+from inrjax.data.masks import largest_component
 from inrjax.types import Mesh
 
 
@@ -91,10 +93,6 @@ def vessel_only(volume: LabelVolume, level: float = 0.5) -> LabelVolume:
     aorta) and balloon the mesh. The kept region is dilated by one voxel so that the sub-voxel
     iso-contour around it is unchanged.
     """
-    from scipy import ndimage
-
-    from inrjax.data.masks import largest_component
-
     prob = np.asarray(volume.prob, np.float32)
     inside = prob > level
     if not inside.any():

@@ -6,6 +6,7 @@ import numpy as np
 
 from inrjax.data import calibration, synthetic
 from inrjax.inr.motion import corrected_poses
+from inrjax.mesh.boundary import area_radii
 from inrjax.sampling.grid import evaluate_points
 from inrjax.types import Sweep
 
@@ -38,8 +39,6 @@ def equivalent_radius_mm(fg_prob: np.ndarray, spacing_mm, axis: int = 1, level: 
                          trim: float = 0.15) -> np.ndarray:
     """``[K]`` per slice along ``axis``, the radius (mm) of the circle with the area of ``prob > level``;
     the first and last ``trim`` fraction of slices (the sweep's ends) are dropped."""
-    from inrjax.mesh.boundary import area_radii
-
     r = area_radii(fg_prob, spacing_mm, axis, level)
     k = len(r)
     lo, hi = int(trim * k), int((1 - trim) * k)

@@ -17,7 +17,8 @@ import numpy as np
 from inrjax.data.plus.config import PlusConfig, read_plus_config
 from inrjax.data.plus.sequence import PlusSequence, read_sequence
 from inrjax.data.plus.transforms import require_valid_frames, transform_chain
-from inrjax.types import RIGID_TOL, UINT8_SCALE, ProbeGeometry, Sweep, SweepError
+from inrjax.data.validation import RIGID_TOL
+from inrjax.types import UINT8_SCALE, ProbeGeometry, Sweep, SweepError
 
 INTENSITY_SCALE = UINT8_SCALE  # uint8 grey level -> [0, 1]
 
