@@ -231,7 +231,7 @@ def run(cfg: dict, out_dir: str | Path, log=print) -> dict:
     pose = sd.PoseConfig.from_dict(d.get("poses") or {})
     eval_pose = dataclasses.replace(pose, lift_prob=0.0)
     train_p, eval_p = _presets(d["train_seeds"]), _presets(d["eval_seeds"])
-    named = [getattr(ph, n)() for n in d.get("eval_presets") or []]
+    named = [getattr(presets_lib, n)() for n in d.get("eval_presets") or []]
     clash = {p.seed for p in train_p} & {p.seed for p in eval_p + named}
     if clash:
         raise ValueError(f"seeds {sorted(clash)} are both training and held-out volunteers")
