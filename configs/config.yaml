@@ -23,8 +23,6 @@ defaults:
   - optional experiment: null
   - optional debug: null
 
-experiment: default
-seed: 0
 cache_dir: outputs/cache   # simulated sweeps, reused by runs of the same volunteer + robot settings
 
 # The default sweep: slow enough (1.5 mm/s) that exhale clusters, one per 4 s breath, lie
