@@ -16,6 +16,7 @@ from inrjax.app.config import Config
 from inrjax.inr.data import FitData, stack_fit_data
 from inrjax.inr.loop import run_fit
 from inrjax.inr.motion import MotionConfig
+from inrjax.inr.sharding import volunteer_mesh
 from inrjax.inr.train import Fit, FitState, Hyper, make_fit
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.types import Sweep
@@ -57,7 +58,8 @@ def checkpoint_store(cfg: Config, out: Path, fingerprint: dict[str, Any]) -> Che
 def fit_seeds(cfg: Config, fit: Fit, datas: list[FitData], motions: list[MotionConfig | None],
               store: CheckpointStore | None) -> tuple[list[list[FitState]], list[dict[str, Any]]]:
     """Fit ``cfg.seeds`` INRs (seeds ``cfg.seed``, ``cfg.seed + 1``, ...) of each volunteer's
-    ``datas[v]``, all vmapped in one program (one volunteer, one seed: a plain fit).
+    ``datas[v]``, all vmapped in one program (one volunteer, one seed: a plain fit), sharded
+    over the devices when several are visible.
 
     Every volunteer's seed ``s`` starts from the key a single run of it would use, so a
     cohort's fits equal its volunteers' single runs (to float rounding of the padded batch).
@@ -72,6 +74,8 @@ def fit_seeds(cfg: Config, fit: Fit, datas: list[FitData], motions: list[MotionC
     hypers = [Hyper.from_config(cfg.train, m) for m in motions for _ in range(seeds)]
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *hypers)
     data = stack_fit_data([d for d in datas for _ in range(seeds)])
-    state, history = run_fit(fit, data, jnp.stack(keys * volunteers), stacked, cohort=True, **run)
+    # several devices: the fits are sharded over them (padded to a multiple of the device count)
+    mesh = volunteer_mesh() if jax.device_count() > 1 else None
+    state, history = run_fit(fit, data, jnp.stack(keys * volunteers), stacked, cohort=True, mesh=mesh, **run)
     return [[jax.tree.map(lambda x, i=v * seeds + s: x[i], state) for s in range(seeds)]
             for v in range(volunteers)], history
