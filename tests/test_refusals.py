@@ -23,7 +23,7 @@ from hydra import compose, initialize_config_dir
 
 from inrjax.app import config as config_lib
 from inrjax.app import run as run_lib
-from inrjax.__main__ import refuse_used_run_dir
+from inrjax.app.cli import refuse_used_run_dir
 from inrjax.settings import SettingError
 from inrjax.types import SweepError
 

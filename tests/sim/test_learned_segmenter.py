@@ -49,7 +49,7 @@ def test_checkpoint_round_trip(tmp_path):
 
 
 def test_invalid_checkpoint_paths_give_clear_errors(tmp_path):
-    with pytest.raises(ls.CheckpointError, match="does not exist.*segmenter_train"):
+    with pytest.raises(ls.CheckpointError, match="does not exist.*segmenter.train"):
         ls.load(tmp_path / "nope")
     (tmp_path / "empty").mkdir()
     with pytest.raises(ls.CheckpointError, match="not a readable learned segmenter checkpoint"):
@@ -85,7 +85,7 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
     size = sum(f.stat().st_size for f in ls.DEFAULT_CHECKPOINT.rglob("*") if f.is_file())
     assert size < 2_000_000
     unet, params, meta = ls.load(ls.DEFAULT_CHECKPOINT)
-    assert meta["command"].startswith("python -m sim.segmenter.train")
+    assert meta["command"].startswith(("python -m sim.segmenter.train", "python -m sim.segmenter_train"))  # renamed 2026-12-23
     train_seeds = set(meta["metrics"]["train_seeds"])
     assert not train_seeds & set(meta["metrics"]["eval_seeds"])
     # fresh frames of a volunteer it never saw, at the rollout's 128 px (issue: Dice >= 0.85)
