@@ -1,5 +1,5 @@
-# `python -m sim`: simulate one robotic sweep and write it (sweep.npz, logs, ground truth, plots).
-#   python -m sim volunteer=v2 mode=breath_hold
+# `python -m inrjax.app.sim`: simulate one robotic sweep and write it (sweep.npz, logs, ground truth, plots).
+#   python -m inrjax.app.sim volunteer=v2 mode=breath_hold
 defaults:
   - volunteer: v1
   - sim: default

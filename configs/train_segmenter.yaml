@@ -2,8 +2,8 @@
 # the emulated segmenter (sim.segmenter settings of configs/sim/default.yaml) on the same frames
 # of held-out volunteers (seeds never used for training) and of V1 / V2.
 #
-#   python -m sim.segmenter.train                                  # this config
-#   python -m sim.segmenter.train install_to=sim/assets/segmenter_unet   # the shipped checkpoint
+#   python -m inrjax.app.train_segmenter                                  # this config
+#   python -m inrjax.app.train_segmenter install_to=sim/assets/segmenter_unet   # the shipped checkpoint
 #
 # Device and runtime (measured, the shipped checkpoint): CPU, the shared 2 cores (load 6-8 from
 # other jobs), 2026-12-14: 18.6 min wall = frames 6.8 min (1536 training + 400 held-out at 128 px;

@@ -1,5 +1,5 @@
 # The robot loop at a 4 ms physics step (25 substeps a frame instead of 50), for cohorts on a
-# GPU: `python -m sim sim=fast_physics ...`, `python -m inrjax sim=fast_physics ...`.
+# GPU: `python -m inrjax.app.sim sim=fast_physics ...`, `python -m inrjax sim=fast_physics ...`.
 # On an H100 (2026-12-15, docs/bench-history.md, 2026-12-15 (eec15fb)) 8 volunteers' 60 s sweeps take 7.1 s
 # (one program, 128 px frames; the 2 ms default: 13.7 s). On the CPU (V1, V2 free breathing,
 # 600 frames) the loop meets the robot criteria as the 2 ms one does: force 5 +- 1 N in 99.4 %

@@ -1,7 +1,7 @@
 # A volunteer from a patient's CT label map (NIfTI, any orientation and spacing: its affine
 # places it), scanned by the simulated robot like a parametric one:
 #   python -m inrjax volunteer=from_labelmap volunteer.path=seg.nii.gz
-#   python -m sim volunteer=from_labelmap volunteer.path=seg.nii.gz 'volunteer.labels={aorta: 1, body: 2}'
+#   python -m inrjax.app.sim volunteer=from_labelmap volunteer.path=seg.nii.gz 'volunteer.labels={aorta: 1, body: 2}'
 # sim/anatomy/labelmap_load.py builds it: the aorta's sdf (sub-voxel, smooth) and mesh from its
 # label, the skin from the body outline (or a dome fitted over the labels when the map has
 # no body label), the sweep starting over the aorta's cranial end. Loading takes seconds.

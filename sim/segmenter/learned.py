@@ -83,7 +83,7 @@ def load(path: str | os.PathLike) -> tuple[UNetConfig, dict, dict]:
       CheckpointError: no such directory, or not a segmenter checkpoint written by :func:`save`.
     """
     path = Path(path).expanduser().absolute()
-    hint = ("train one with `python -m sim.segmenter.train` (configs/train_segmenter.yaml) or "
+    hint = ("train one with `python -m inrjax.app.train_segmenter` (configs/train_segmenter.yaml) or "
             "pass sim.segmenter.checkpoint=<dir>; null means the shipped "
             f"{DEFAULT_CHECKPOINT}")
     if not path.is_dir():

@@ -1,5 +1,5 @@
 """Train the learned aorta segmenter on simulated frames only, and score it on held-out
-volunteers against the emulated segmenter (``python -m sim.segmenter.train``, Hydra,
+volunteers against the emulated segmenter (``python -m inrjax.app.train_segmenter``,
 ``configs/train_segmenter.yaml``).
 
 ``make_train(unet, train, augment, dynamic_range_db) -> (init, step, run_chunk)``: a pure
@@ -291,25 +291,3 @@ def format_scores(scores: dict) -> str:
             rows.append(f"{name:<10} {kind:<9} {s['aorta_frames']:>8} {s['dice_mean']:>9.3f} {s['dice_pooled']:>11.3f} "
                         f"{s['failed_rate']:>7.1%} {s['false_alarm_rate']:>11.1%}")
     return "\n".join(rows)
-
-
-def main() -> None:
-    """Hydra shim: the config of ``configs/train_segmenter.yaml`` -> :func:`run`."""
-    import hydra
-    from hydra.core.hydra_config import HydraConfig
-    from omegaconf import OmegaConf
-
-    config_dir = str(Path(__file__).resolve().parents[2] / "configs")
-
-    @hydra.main(version_base="1.3", config_path=config_dir, config_name="train_segmenter")
-    def _main(cfg) -> None:
-        hc = HydraConfig.get()
-        d = OmegaConf.to_container(cfg, resolve=True)
-        d["command"] = " ".join(["python -m sim.segmenter.train", *hc.overrides.task])
-        run(d, hc.runtime.output_dir)
-
-    _main()
-
-
-if __name__ == "__main__":
-    main()

@@ -49,7 +49,7 @@ def test_checkpoint_round_trip(tmp_path):
 
 
 def test_invalid_checkpoint_paths_give_clear_errors(tmp_path):
-    with pytest.raises(ls.CheckpointError, match="does not exist.*segmenter.train"):
+    with pytest.raises(ls.CheckpointError, match="does not exist.*train_segmenter"):
         ls.load(tmp_path / "nope")
     (tmp_path / "empty").mkdir()
     with pytest.raises(ls.CheckpointError, match="not a readable learned segmenter checkpoint"):
@@ -85,7 +85,8 @@ def test_shipped_checkpoint_is_small_documented_and_segments_unseen_volunteers()
     size = sum(f.stat().st_size for f in ls.DEFAULT_CHECKPOINT.rglob("*") if f.is_file())
     assert size < 2_000_000
     unet, params, meta = ls.load(ls.DEFAULT_CHECKPOINT)
-    assert meta["command"].startswith(("python -m sim.segmenter.train", "python -m sim.segmenter_train"))  # renamed 2026-12-23
+    # the shipped checkpoint records the command that trained it (before 2026-12-23: sim.segmenter_train)
+    assert meta["command"].startswith(("python -m inrjax.app.train_segmenter", "python -m sim.segmenter_train"))
     train_seeds = set(meta["metrics"]["train_seeds"])
     assert not train_seeds & set(meta["metrics"]["eval_seeds"])
     # fresh frames of a volunteer it never saw, at the rollout's 128 px (issue: Dice >= 0.85)
@@ -135,7 +136,7 @@ def test_full_v1_sweep_with_learned_segmenter():
     yml["segmenter"]["kind"] = "learned"
     cfg = rc.RolloutConfig.from_dict(yml)
     vol, breath = presets.v1().build()
-    key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(1), 2), 0)  # as `python -m sim volunteer=v1`
+    key = jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(1), 2), 0)  # as `python -m inrjax.app.sim volunteer=v1`
     sw, logs = ro.rollout_sweep(cfg, vol, breath, key)
     s = outputs.summarize(logs)
     assert s["force_within_1n"] >= 0.95 and s["centre_within_5mm"] >= 0.9 and s["stopped"]
