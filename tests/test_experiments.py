@@ -96,8 +96,14 @@ def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
     run_first_grid_point(experiment, table1_dir / "cache", tmp_path)
 
 
+# perfect_masks simulates its own sweeps with a second robot loop to compile (~50 s alone on a
+# quiet 2-core machine): `slow`, to keep the default suite under 10 minutes
+SLOW_OWN_SWEEPS = ("perfect_masks",)
+
+
 @pytest.mark.xdist_group("experiments_own_sweeps")
-@pytest.mark.parametrize("experiment", OWN_SWEEPS)
+@pytest.mark.parametrize("experiment", [pytest.param(e, marks=pytest.mark.slow) if e in SLOW_OWN_SWEEPS else e
+                                        for e in OWN_SWEEPS])
 def test_experiment_with_its_own_sweeps_runs_at_debug_tiny(experiment, own_cache, tmp_path):
     assert experiment in EXPERIMENTS
     run_first_grid_point(experiment, own_cache, tmp_path)
