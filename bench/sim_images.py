@@ -1,6 +1,6 @@
 """Throughput of B-mode image + label simulation (benchmark, not a test).
 
-Frames/s at 256 x 256 (defaults of sim.ultrasound.UltrasoundConfig: 128 lines x 384
+Frames/s at 256 x 256 (defaults of sim.imaging.ultrasound.UltrasoundConfig: 128 lines x 384
 samples) for one volunteer (a scan of frames along the aorta) and vmapped over 8
 volunteers, on whatever device JAX sees. Target (issue 3): >= 100 frames/s on an H100 for
 one volunteer, near-linear gain over 8.

@@ -83,7 +83,7 @@ def main() -> None:
     ap.add_argument("--px", type=int, default=128)
     ap.add_argument("--volunteers", type=int, nargs="+", default=[1])
     ap.add_argument("--host-loop", choices=("auto", "on", "off"), default="auto",
-                    help="frame loop on the host (sim.rollout.run_host_loop); auto: on for the CPU backend")
+                    help="frame loop on the host (sim.robot.loop.run_host_loop); auto: on for the CPU backend")
     ap.add_argument("--timesteps", type=float, nargs="+", default=[None],
                     help="physics steps to time, s (default: the config's); substeps = 1 / (rate * dt)")
     ap.add_argument("--solver-iterations", type=int, default=None, help="override sim.solver_iterations (MuJoCo opt.iterations)")
