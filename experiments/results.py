@@ -14,6 +14,8 @@ from typing import Any
 
 import yaml
 
+from inrjax.app.config import upgrade
+
 
 @dataclasses.dataclass
 class Run:
@@ -37,10 +39,9 @@ class Run:
     @property
     def filter(self) -> str:
         """The breathing mode; ``motion_oracle`` for the motion model with the true ``w``."""
-        b = self.config["breathing"]
-        # the oracle flag: motion.w_from_truth (before 2026-12-23: breathing.motion_w_from_truth)
-        oracle = (self.config.get("motion") or {}).get("w_from_truth") or b.get("motion_w_from_truth")
-        return "motion_oracle" if b["mode"] == "motion" and oracle else str(b["mode"])
+        cfg = upgrade(self.config)  # a config.json of before 2026-12-23 in today's layout
+        oracle = (cfg.get("motion") or {}).get("w_from_truth")
+        return "motion_oracle" if cfg["breathing"]["mode"] == "motion" and oracle else str(cfg["breathing"]["mode"])
 
     def method(self, name: str) -> dict[str, Any]:
         return self.metrics.get("methods", {}).get(name, {})

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 from inrjax.app import cohort
 from inrjax.app import config as config_lib
 from inrjax.app import run as run_lib
-from inrjax.app.summary import summary_table
+from inrjax.app.summary import cohort_table, summary_table
 from inrjax.inr.loop import NonFiniteLossError
 from inrjax.io.checkpoints import CheckpointMismatchError
 from inrjax.io.compile_cache import enable_compilation_cache
@@ -50,7 +50,7 @@ def _main(cfg: DictConfig) -> float | None:
             names = list(typed.volunteers)
             cfgs = cohort.single_configs(typed, names, _volunteer_config)
             per = cohort.run_cohort(cfgs, names, out_dir)
-            print(f"\ninrjax cohort '{typed.experiment}' -> {out_dir}\n{cohort.summary_markdown(per)}")
+            print(f"\ninrjax cohort '{typed.experiment}' -> {out_dir}\n{cohort_table(per)}")
             return None
         metrics = run_lib.run(typed, out_dir)
     except (SettingError, SweepError, run_lib.RunRefusedError, CheckpointMismatchError) as e:
@@ -64,8 +64,8 @@ def _main(cfg: DictConfig) -> float | None:
 
 def _volunteer_config(name: str) -> config_lib.Config:
     """The config a single run of this job with ``volunteer=name`` would have."""
-    task = [o for o in HydraConfig.get().overrides.task if not o.lstrip("+~").startswith("volunteers=")]
-    task = [o for o in task if not o.lstrip("+~").startswith("volunteer=")]
+    task = [o for o in HydraConfig.get().overrides.task
+            if not o.lstrip("+~").startswith(("volunteers=", "volunteer="))]
     return config_lib.to_typed(compose(config_name="config", overrides=[*task, f"volunteer={name}"]))
 
 

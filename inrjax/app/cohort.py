@@ -15,13 +15,11 @@ from typing import Any
 
 from inrjax.app.config import Config
 from inrjax.app.fit import build_fit, checkpoint_store, fingerprint, fit_seeds
-from inrjax.app.run import Prepared, finish, prepare, refuse_collapsed
+from inrjax.app.run import Prepared, check_output_dir, finish, prepare, refuse_collapsed
+from inrjax.app.summary import cohort_table
 from inrjax.io.atomic import write_text
 from inrjax.io.results import write_json
 from inrjax.settings import SettingError
-
-COHORT_COLUMNS = ("train_frames", "laplacian_mean_mm", "assd_mm", "hd95_mm", "dice", "diameter_error_mm")
-
 
 def check_compatible(names: list[str], preps: list[Prepared]) -> None:
     """One compiled fit serves every volunteer only if what it is compiled for agrees: image
@@ -39,9 +37,9 @@ def check_compatible(names: list[str], preps: list[Prepared]) -> None:
 def run_cohort(cfgs: list[Config], names: list[str], out_dir: str | Path) -> dict[str, dict[str, Any]]:
     """Run every volunteer's job of ``cfgs`` (one config each, as its single run would have) with
     one fit for all; returns ``{name: metrics}``."""
-    if len(set(names)) != len(names):
-        raise SettingError(f"volunteers: {names} names a volunteer twice")
     out = Path(out_dir)
+    for cfg, name in zip(cfgs, names):  # every folder before any is written
+        check_output_dir(cfg, out / name)
     preps = [prepare(cfg, out / name) for cfg, name in zip(cfgs, names)]
     check_compatible(names, preps)
     cfg, p0 = cfgs[0], preps[0]
@@ -54,25 +52,10 @@ def run_cohort(cfgs: list[Config], names: list[str], out_dir: str | Path) -> dic
     metrics = {name: finish(p, fit, st, history, fit_seconds, store) for name, p, st in zip(names, preps, states)}
     write_json(out / "cohort.json", {"volunteers": names, "fit_seconds": fit_seconds, "padded_frames": num_frames,
                                      "fits": len(names) * cfg.seeds, "metrics": metrics})
-    write_text(out / "summary.md", summary_markdown(metrics))
+    write_text(out / "summary.md", cohort_table(metrics))
     for c, name in zip(cfgs, names):
         refuse_collapsed(c, out / name, metrics[name])
     return metrics
-
-
-def summary_markdown(metrics: dict[str, dict[str, Any]]) -> str:
-    """One row per volunteer: training frames, then the INR's and compounding's scores."""
-    def cell(v):
-        return f"{v:.3g}" if isinstance(v, float) else ("-" if v is None else str(v))
-
-    head = ["volunteer", "train frames"] + [f"{m} {k}" for m in ("inr", "compounding") for k in COHORT_COLUMNS[1:]]
-    rows = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name, m in metrics.items():
-        methods = m.get("methods", {})
-        vals = [name, cell(m.get("train_frames"))] + [cell(methods.get(meth, {}).get(k)) for meth in
-                                                      ("inr", "compounding") for k in COHORT_COLUMNS[1:]]
-        rows.append("| " + " | ".join(vals) + " |")
-    return "\n".join(rows) + "\n"
 
 
 def single_configs(cfg: Config, names: list[str], compose_one) -> list[Config]:

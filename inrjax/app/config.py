@@ -92,6 +92,8 @@ class Config:
                 isinstance(v, str) and v for v in self.volunteers)):
             raise settings.SettingError(f"volunteers={self.volunteers!r}: give a non-empty list of volunteer "
                                         "preset names, e.g. volunteers=[v1,v2]")
+        if self.volunteers is not None and len(set(self.volunteers)) != len(self.volunteers):
+            raise settings.SettingError(f"volunteers={self.volunteers!r} names a volunteer twice")
         if self.resume_from is not None and not self.checkpoint:
             raise settings.SettingError(f"resume_from={self.resume_from!r} needs checkpoint=true (it resumes "
                                         "from that run's checkpoints)")
