@@ -6,6 +6,7 @@
     python -m experiments.tables selection multirun/select_encoding/<date>/<time> [--key inr.num_freqs]
     python -m experiments.tables ablate_world multirun/ablate_world/<date>/<time>
     python -m experiments.tables table1_meshing TABLE1_DIR --both-paper DIR --both-cubes DIR
+    python -m experiments.tables correct_world multirun/correct_world/<stamp>
 
 Each writes its table into the experiment's page, ``results/experiments/<experiment>.md`` (the
 runs' ``experiment``), between the markers ``<!-- BEGIN name -->`` and ``<!-- END name -->``
@@ -23,6 +24,7 @@ import re
 import sys
 from pathlib import Path
 
+from experiments.correct_tables import correct_findings, correct_world_table, pose_table
 from experiments.motion_tables import motion_findings, motion_vs_gating_table
 from experiments.results import Run, find_runs, table1_order
 from experiments.table_format import COLUMNS, METHOD_NAMES, METHODS, SCAN_NAMES, fmt, markdown
@@ -225,7 +227,7 @@ def put_in_page(page: Path, name: str, body: str, title: str | None = None) -> N
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("kind", choices=("table1", "ablation", "no_compensation", "motion_vs_gating", "selection",
-                                     "ablate_world", "table1_meshing"))
+                                     "ablate_world", "table1_meshing", "correct_world"))
     ap.add_argument("runs", nargs="+", help="run or multirun directories")
     ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
     ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
@@ -262,6 +264,10 @@ def main(argv: list[str] | None = None) -> int:
         body = (f"{ablate_world_table(runs)}\n\nEach source alone against the ideal world (mean over the "
                 f"volunteers of the seed means; volume change and diameter error by magnitude):\n\n{effects}"
                 f"\n\nFindings:\n\n{findings_markdown(found)}")
+    elif a.kind == "correct_world":
+        body = (f"{correct_world_table(runs)}\n\nPose error against the simulator's truth (training frames; "
+                f"frame-to-frame: the sweep's common error removed):\n\n{pose_table(runs)}\n\nFindings "
+                f"(issue 35 targets):\n\n{findings_markdown(correct_findings(runs))}")
     elif a.kind == "table1_meshing":
         sets = {"as the paper (INR paper chain, compounding marching cubes)": runs}
         if a.both_paper:

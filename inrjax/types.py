@@ -157,6 +157,10 @@ class Truth:
       sdf: callable, world points ``[..., 3]`` mm -> signed distance to the aorta wall, mm.
       max_diameter_mm: the aneurysm's true maximum diameter, mm.
       motion_w: ``[3]`` anatomy displacement per mm of skin breathing displacement, world frame.
+      W_T_I: ``[N, 4, 4]`` float64 the frames' true poses (pixel -> world mm), where tracking
+        errors were simulated (the sweep holds the recorded ones).
+      breathing_map: callable ``(points_w [B, 3] mm, t_s [B] s from the sweep's first frame) ->
+        [B, 3]``, JAX: where a point seen at that time lies in the exhale anatomy (world mm).
     """
 
     radius_mm: float | None = None
@@ -164,6 +168,8 @@ class Truth:
     sdf: Any = None
     max_diameter_mm: float | None = None
     motion_w: Any = None
+    W_T_I: Any = None
+    breathing_map: Any = None
 
 
 @dataclasses.dataclass

@@ -44,7 +44,10 @@ def run_cohort(cfgs: list[Config], names: list[str], out_dir: str | Path) -> dic
     check_compatible(names, preps)
     cfg, p0 = cfgs[0], preps[0]
     num_frames = max(p.sweep.num_frames for p in preps)
-    fit = build_fit(cfg, p0.sweep, p0.data, p0.motion, num_frames=num_frames)
+    if p0.motion is not None and p0.motion.field_from_truth and len(preps) > 1:
+        raise SettingError("volunteers: motion.field_from_truth maps by each volunteer's own true breathing, "
+                           "so one compiled fit cannot serve several; run them as separate jobs")
+    fit = build_fit(cfg, p0.sweep, p0.data, p0.motion, num_frames=num_frames, truth=p0.truth)
     store = checkpoint_store(cfg, out, {n: fingerprint(c, p.sweep, p.motion) for n, c, p in zip(names, cfgs, preps)})
     t0 = time.perf_counter()
     states, history = fit_seeds(cfg, fit, [p.data for p in preps], [p.motion for p in preps], store)

@@ -19,17 +19,25 @@ from inrjax.inr.motion import MotionConfig
 from inrjax.inr.sharding import volunteer_mesh
 from inrjax.inr.train import Fit, FitState, Hyper, make_fit
 from inrjax.io.checkpoints import CheckpointStore
-from inrjax.types import Sweep
+from inrjax.types import Sweep, Truth
 
 
-def build_fit(cfg: Config, sweep: Sweep, data: FitData, motion: MotionConfig | None, num_frames: int | None = None) -> Fit:
+def build_fit(cfg: Config, sweep: Sweep, data: FitData, motion: MotionConfig | None, num_frames: int | None = None,
+              truth: Truth | None = None) -> Fit:
     """The compiled fit of ``cfg.inr`` and ``cfg.train`` for ``sweep`` (``motion``: ``breathing=motion``'s
-    correction as it starts, else None; ``num_frames``: a cohort's padded frame count)."""
+    correction as it starts, else None; ``num_frames``: a cohort's padded frame count; ``truth``:
+    the simulator's, for the breathing oracle ``motion.field_from_truth``)."""
     model = dataclasses.replace(cfg.inr, num_classes=sweep.num_classes)
+    truth_map = None
+    if motion is not None and motion.field_from_truth:
+        if truth is None or truth.breathing_map is None:
+            raise ValueError("motion.field_from_truth: this sweep has no true breathing map (data=sim only)")
+        truth_map = truth.breathing_map
     # Paper batches: only the in-fan pixels of a slice carry loss, so evaluate just those
     # (same loss, ~2/3 of the work for a convex probe).
     return make_fit(model, cfg.train, num_frames or sweep.num_frames, sweep.image_shape,
-                    pixels_per_slice=int(data.num_pixels) if cfg.train.batch == "slice" else None, motion=motion)
+                    pixels_per_slice=int(data.num_pixels) if cfg.train.batch == "slice" else None, motion=motion,
+                    truth_map=truth_map)
 
 
 def fingerprint(cfg: Config, sweep: Sweep, motion: MotionConfig | None) -> dict[str, Any]:
@@ -69,9 +77,10 @@ def fit_seeds(cfg: Config, fit: Fit, datas: list[FitData], motions: list[MotionC
     keys = [jax.random.fold_in(jax.random.PRNGKey(cfg.seed + s), 0) for s in range(seeds)]
     run = dict(checkpoints=store, progress=cfg.progress)
     if seeds * volunteers == 1:
-        state, history = run_fit(fit, datas[0], keys[0], Hyper.from_config(cfg.train, motions[0]), **run)
+        state, history = run_fit(fit, datas[0], keys[0], Hyper.from_config(cfg.train, motions[0], cfg.inr.pose_refine),
+                                 **run)
         return [[state]], history
-    hypers = [Hyper.from_config(cfg.train, m) for m in motions for _ in range(seeds)]
+    hypers = [Hyper.from_config(cfg.train, m, cfg.inr.pose_refine) for m in motions for _ in range(seeds)]
     stacked = jax.tree.map(lambda *x: jnp.stack(x), *hypers)
     data = stack_fit_data([d for d in datas for _ in range(seeds)])
     # several devices: the fits are sharded over them (padded to a multiple of the device count)

@@ -21,8 +21,8 @@ from inrjax.data import calibration
 from inrjax.data.source import load_data
 from inrjax.data.sweeps import save_sweep
 from inrjax.inr.data import FitData, bounding_box_mm, make_fit_data
-from inrjax.inr.diagnostics import label_head_check, motion_metrics
-from inrjax.inr.motion import MotionConfig, corrected_poses
+from inrjax.inr.diagnostics import correction_metrics, label_head_check, motion_metrics
+from inrjax.inr.motion import MotionConfig
 from inrjax.inr.motion_start import starting_motion
 from inrjax.inr.train import Fit, FitState
 from inrjax.io import figures, writers
@@ -127,7 +127,7 @@ def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
         ``allow_label_collapse`` is off.
     """
     p = prepare(cfg, out_dir)
-    fit = build_fit(cfg, p.sweep, p.data, p.motion)
+    fit = build_fit(cfg, p.sweep, p.data, p.motion, truth=p.truth)
     store = checkpoint_store(cfg, p.out, fingerprint(cfg, p.sweep, p.motion))
     t0 = time.perf_counter()
     states, history = fit_seeds(cfg, fit, [p.data], [p.motion], store)
@@ -164,14 +164,17 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
                           else {"kept_step": kept_step}))
     fan = calibration.fan_mask(sweep.geometry)
     metrics.update(label_head_check(history, labels, train_mask, p.semantic_weight, fan))
-    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, p.held, breath) for st in states]))
+    # each seed's poses as its corrections (pose refinement, breathing) imply
+    poses = [fit.corrections.corrected_poses(st.kept_params, p.data, sweep.W_T_I) for st in states]
+    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, p.held, W) for st, W in zip(states, poses)]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth.motion_w))
+    metrics.update(correction_metrics(fit, states, p.data, sweep, truth, train_mask))
     metrics.update(p.motion_start)
 
     # Sample: the canonical (exhale) field is supported where the corrected frames lie (seed 0's
     # correction); compounding of the same frames uses the same corrected poses.
-    ref_W_T_I = corrected_poses(sweep.W_T_I, breath, states[0].kept_params)
+    ref_W_T_I = poses[0]
     lo, hi = bounding_box_mm(ref_W_T_I[train_mask], fan)
     grid = Grid.covering(lo, hi, cfg.sampling.spacing_mm)
     covered = coverage_mask(ref_W_T_I[train_mask], fan, grid)

@@ -73,5 +73,26 @@ def simulate(volunteer: dict | None, sim_cfg: dict | None, cache_dir: str | None
     b = v.breath
     w_patient = np.array([0.0, -float(b.cc_per_ap), float(b.ap_fraction)])
     w_world = robot.W_T_PATIENT_MM[:3, :3] @ w_patient
+    true_poses = sweep.metadata.get("W_T_I_true")
     return sweep.validate(), Truth(phantom=v.vol, sdf=sdf, max_diameter_mm=v.max_diameter_mm,
-                                   motion_w=[float(x) for x in w_world])
+                                   motion_w=[float(x) for x in w_world],
+                                   W_T_I=None if true_poses is None else np.asarray(true_poses, np.float64),
+                                   breathing_map=breathing_map(rcfg, v, float(sweep.timestamps[0])))
+
+
+def breathing_map(rcfg: RolloutConfig, v, t0_s: float):
+    """The simulator's true breathing as :attr:`Truth.breathing_map`: world points seen ``t`` s
+    after the sweep's first frame (at ``t0_s``) -> the exhale anatomy's (world mm), JAX."""
+    import jax.numpy as jnp
+
+    from sim.world import tissue
+
+    W_T_pat = jnp.asarray(robot.W_T_PATIENT_MM, jnp.float32)
+    pat_T_W = jnp.asarray(np.linalg.inv(robot.W_T_PATIENT_MM), jnp.float32)
+
+    def one(p_w, t):
+        p = pat_T_W[:3, :3] @ p_w + pat_T_W[:3, 3]
+        q = tissue.breathing_rest_map(rcfg.world, v.vol, v.breath, t + t0_s)(p)
+        return W_T_pat[:3, :3] @ q + W_T_pat[:3, 3]
+
+    return jax.vmap(one)

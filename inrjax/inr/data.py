@@ -36,6 +36,8 @@ class FitData:
       center_mm, half_extent_mm: ``[3]`` float32, world mm <-> [-1, 1]^3.
       breath_mm: ``[N]`` float32, breathing state of each frame, mm (0 at exhale); read only by
         a fit with a motion correction (:mod:`inrjax.inr.motion`).
+      breath_rate_mm_s: ``[N]`` float32, its time derivative, mm/s (the non-rigid model's hysteresis).
+      time_s: ``[N]`` float32, each frame's time from the sweep's first, s (the breathing oracle).
     """
 
     frames: jnp.ndarray
@@ -50,6 +52,8 @@ class FitData:
     center_mm: jnp.ndarray
     half_extent_mm: jnp.ndarray
     breath_mm: jnp.ndarray
+    breath_rate_mm_s: jnp.ndarray
+    time_s: jnp.ndarray
 
     @property
     def image_shape(self) -> tuple[int, int]:
@@ -78,6 +82,14 @@ def normalisation(lo: np.ndarray, hi: np.ndarray, margin: float = BOX_MARGIN) ->
     # 1 mm floor so a planar sweep (zero extent on one axis) still normalises.
     half = np.maximum(0.5 * (hi - lo), 1.0) * (1.0 + margin)
     return center, half
+
+
+def breathing_rate(breath_mm: np.ndarray, timestamps: np.ndarray) -> np.ndarray:
+    """``[N]`` mm/s, the time derivative of the breathing state ``breath_mm [N]`` (second-order
+    differences over ``timestamps [N]``, s); zeros for fewer than two frames."""
+    if len(breath_mm) < 2:
+        return np.zeros(len(breath_mm), np.float32)
+    return np.gradient(np.asarray(breath_mm, np.float64), np.asarray(timestamps, np.float64)).astype(np.float32)
 
 
 def make_fit_data(
@@ -133,6 +145,8 @@ def make_fit_data(
         center_mm=jnp.asarray(normalise_by[0], jnp.float32),
         half_extent_mm=jnp.asarray(normalise_by[1], jnp.float32),
         breath_mm=jnp.asarray(breath_mm),
+        breath_rate_mm_s=jnp.asarray(breathing_rate(breath_mm, sweep.timestamps)),
+        time_s=jnp.asarray(sweep.timestamps - sweep.timestamps[0], jnp.float32),
     )
 
 
@@ -148,6 +162,7 @@ def pad_fit_data(data: FitData, num_frames: int) -> FitData:
         frames=pad(data.frames), labels=pad(data.labels),
         W_T_I=jnp.concatenate([data.W_T_I, eye]), slice_table=pad(data.slice_table),
         semantic_weight=pad(data.semantic_weight), breath_mm=pad(data.breath_mm),
+        breath_rate_mm_s=pad(data.breath_rate_mm_s), time_s=pad(data.time_s),
     )
 
 

@@ -18,6 +18,11 @@ residuals are kept small and smooth in time by
 which also interpolates the residual of a frame that does not train (held out). The
 canonical INR is sampled at ``s = 0``, so sampling, meshing and scoring are unchanged.
 
+``nonrigid`` adds a displacement that varies over the box and with the breathing rate
+(:mod:`inrjax.inr.deformation`: ``s_i A(x) + r_i B(x)``, hysteresis in ``B``);
+``field_from_truth`` replaces the whole correction by the simulator's true breathing map (the
+oracle of the non-rigid model, :class:`inrjax.inr.motion_fit.MotionFit`).
+
 Warm-up (``warmup > 0``): for that fraction of the schedule only the reference frames
 (``s_i <= reference_mm``, the exhale plateau) carry loss and the correction is frozen, so
 the canonical field first takes its shape from frames that need no correction. Fitted
@@ -32,11 +37,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from inrjax import settings
+from inrjax.inr import deformation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +69,15 @@ class MotionConfig:
         e.g. an image-based estimate, while the residuals still learn).
       w_prior: weight of ``|w - init_w|^2`` (per (mm/mm)^2) in the loss: a soft pull to the
         start (an estimate), so a long fit cannot trade ``w`` against the field (0: none).
+
+      nonrigid: add the spatially varying fields ``A`` (and ``B``) of :mod:`inrjax.inr.deformation`
+        (static: ``[n, n, n, 3]`` params each); they learn at ``w``'s rate.
+      grid_points: ``n``, control points per axis of those fields (>= 4).
+      hysteresis: with ``nonrigid``, the rate-driven field ``B`` too (static).
+      field_bound: bound of each field component, mm per mm (``A``) or per mm/s (``B``).
+      field_smooth: weight of the fields' membrane energy (squared control differences).
+      field_from_truth: on simulated sweeps, map every point by the simulator's true breathing
+        (the non-rigid oracle; nothing about the motion is learned).
 
     How ``w`` starts (:mod:`inrjax.inr.motion_start`; the fit itself reads only the fields above):
       w_from_truth: on simulated sweeps, fix ``w`` at the simulator's true motion (no residuals,
@@ -93,6 +107,12 @@ class MotionConfig:
     along_vessel: bool = False
     hold_along_vessel: bool = False
     hold_estimate: bool = False
+    nonrigid: bool = False
+    grid_points: int = 5
+    hysteresis: bool = True
+    field_bound: float = 1.0
+    field_smooth: float = 1e-2
+    field_from_truth: bool = False
 
     def __post_init__(self):
         for key in ("init_w", "hold_axis"):  # a YAML list -> a tuple (the config stays hashable)
@@ -109,24 +129,34 @@ class MotionConfig:
             raise settings.SettingError(f"motion.hold_axis={self.hold_axis}: must be a unit 3-vector")
         if not (math.isfinite(self.w_prior) and self.w_prior >= 0.0):
             raise settings.SettingError(f"motion.w_prior={self.w_prior}: must be finite and >= 0")
+        settings.integer_at_least("motion.grid_points", self.grid_points, 4)
+        settings.positive("motion.field_bound", self.field_bound)
+        settings.at_least("motion.field_smooth", self.field_smooth, 0.0)
         if not (math.isfinite(self.w_lr_scale) and self.w_lr_scale >= 0.0):
             raise settings.SettingError(f"motion.w_lr_scale={self.w_lr_scale}: must be finite and >= 0")
 
 
 def init_params(num_slots: int, cfg: MotionConfig) -> dict:
     """Starting correction ``{"w": [3], "delta": [N, 3]}``: ``w = cfg.init_w`` (default zero), zero
-    residuals (``delta`` only with ``cfg.residual``)."""
+    residuals (``delta`` only with ``cfg.residual``), zero fields ``A``, ``B`` with ``cfg.nonrigid``."""
     p = {"w": jnp.zeros(3, jnp.float32) if cfg.init_w is None else jnp.asarray(cfg.init_w, jnp.float32)}
     if cfg.residual:
         p["delta"] = jnp.zeros((num_slots, 3), jnp.float32)
+    if cfg.nonrigid:
+        p.update(deformation.init_params(cfg.grid_points, cfg.hysteresis))
     return p
 
 
-def shift_mm(params: dict, state_mm: jnp.ndarray, sid: jnp.ndarray) -> jnp.ndarray:
-    """``[..., 3]`` displacement (mm) of the anatomy in frames ``sid [...]`` at states ``state_mm [...]``."""
-    out = jnp.asarray(state_mm, jnp.float32)[..., None] * params["w"]
+def shift_mm(params: dict, state_mm: jnp.ndarray, sid: jnp.ndarray, unit: jnp.ndarray | None = None,
+             rate_mm_s: jnp.ndarray | None = None, bound: float = 1.0) -> jnp.ndarray:
+    """``[..., 3]`` displacement (mm) of the anatomy in frames ``sid [...]`` at states ``state_mm [...]``;
+    with the non-rigid fields, at the points ``unit [..., 3]`` (the fit's box) and rates ``rate_mm_s [...]``."""
+    state_mm = jnp.asarray(state_mm, jnp.float32)
+    out = state_mm[..., None] * params["w"]
     if "delta" in params:
         out = out + params["delta"][sid]
+    if "A" in params:
+        out = out + deformation.displacement_mm(params, unit, state_mm, jnp.asarray(rate_mm_s, jnp.float32), bound)
     return out
 
 
@@ -157,16 +187,4 @@ def summary(params: dict, frames: jnp.ndarray | None = None) -> dict:
         n = np.linalg.norm(d, axis=-1)
         out.update(motion_delta_rms_mm=float(np.sqrt(np.mean(n**2))), motion_delta_max_mm=float(n.max()),
                    motion_delta_mean_mm=[float(x) for x in d.mean(0)])
-    return out
-
-
-def corrected_poses(W_T_I: np.ndarray, breath_mm: np.ndarray | None, params) -> np.ndarray:
-    """``[N, 4, 4]`` poses moved to the exhale reference by a fit's motion correction (``params``
-    with a ``"motion"`` entry); as they are without one."""
-    if breath_mm is None or not isinstance(params, dict) or "motion" not in params:
-        return W_T_I
-    m = jax.device_get(params["motion"])
-    shift = np.asarray(shift_mm(m, breath_mm, np.arange(len(breath_mm))), np.float64)
-    out = np.array(W_T_I, np.float64, copy=True)
-    out[:, :3, 3] -= shift
     return out

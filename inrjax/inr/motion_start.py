@@ -56,7 +56,11 @@ def from_images(cfg: MotionConfig, sweep: Sweep, breath_mm: np.ndarray,
 
 def starting_motion(cfg: MotionConfig, sweep: Sweep, breath_mm: np.ndarray, train_mask: np.ndarray,
                     truth_w=None) -> tuple[MotionConfig, dict[str, Any]]:
-    """``(the MotionConfig the fit uses, what was estimated for metrics.json)``."""
+    """``(the MotionConfig the fit uses, what was estimated for metrics.json)``. The non-rigid
+    oracle (``field_from_truth``) learns nothing: its map is the truth's (``MotionFit``)."""
+    if cfg.field_from_truth:
+        return dataclasses.replace(cfg, lr_scale=0.0, residual=False, nonrigid=False, warmup=0.0, register=0.0,
+                                   along_vessel=False, w_from_truth=False, w_prior=0.0), {}
     if cfg.w_from_truth:
         return oracle(cfg, truth_w), {}
     if cfg.along_vessel and cfg.init_w is None:

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 
 from inrjax import settings
 from inrjax.inr.encoding import encoded_dim, positional_encoding
+from inrjax.inr.pose_refine import PoseRefineConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,6 +34,8 @@ class ModelConfig:
       omega0: first-layer frequency (Sitzmann: 30).
       hidden_omega0: frequency of later layers (Sitzmann: 30).
       num_classes: M, label classes including background.
+      pose_refine: per-frame SE(3) pose corrections learned with the field
+        (:class:`~inrjax.inr.pose_refine.PoseRefineConfig`; off by default).
       dtype: compute dtype of the hidden layers and heads, ``"float32"`` (default) or
         ``"bfloat16"``. Parameters (the optimiser's master weights) stay float32 either way;
         with bfloat16 the matmul operands, their outputs ``z`` and the stored activations are
@@ -51,8 +54,16 @@ class ModelConfig:
     hidden_omega0: float = 30.0
     num_classes: int = 2
     dtype: str = "float32"
+    pose_refine: PoseRefineConfig = PoseRefineConfig()
 
     def __post_init__(self) -> None:
+        if isinstance(self.pose_refine, dict):  # from a config file: refuse unknown keys by name
+            known = {f.name for f in dataclasses.fields(PoseRefineConfig)}
+            unknown = sorted(set(self.pose_refine) - known)
+            if unknown:
+                raise settings.SettingError(f"config: unknown key inr.pose_refine.{unknown[0]} (known: "
+                                            f"{', '.join(sorted(known))})")
+            object.__setattr__(self, "pose_refine", PoseRefineConfig(**self.pose_refine))
         settings.integer_at_least("inr.num_freqs", self.num_freqs, 0)
         settings.integer_at_least("inr.depth", self.depth, 1)
         settings.integer_at_least("inr.width", self.width, 1)
@@ -93,15 +104,15 @@ class SineLayer(nn.Module):
 class Field(nn.Module):
     """Intensity and label field at one normalised point.
 
-    ``__call__(p [3]) -> (intensity [], logits [M])``.
+    ``__call__(p [3], freq_weights [L] or None) -> (intensity [], logits [M])``.
     """
 
     config: ModelConfig
 
     @nn.compact
-    def __call__(self, p: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    def __call__(self, p: jnp.ndarray, freq_weights: jnp.ndarray | None = None) -> tuple[jnp.ndarray, jnp.ndarray]:
         c = self.config
-        h = positional_encoding(p, c.num_freqs, c.include_input)
+        h = positional_encoding(p, c.num_freqs, c.include_input, freq_weights)
         dt = jnp.dtype(c.dtype)
         for i in range(c.depth):
             # The first layer stays float32: its inputs are the encoding and omega0 * z is large.
@@ -114,14 +125,15 @@ class Field(nn.Module):
 
 
 def make_field(config: ModelConfig):
-    """Return ``(init(key) -> params, apply(params, p [B, 3]) -> (intensity [B], logits [B, M]))``."""
+    """Return ``(init(key) -> params, apply(params, p [B, 3], freq_weights [L] = None) -> (intensity [B],
+    logits [B, M]))``."""
     module = Field(config)
 
     def init(key: jax.Array):
         return module.init(key, jnp.zeros(3, jnp.float32))["params"]
 
-    def apply(params, points: jnp.ndarray):
-        return jax.vmap(lambda p: module.apply({"params": params}, p))(points)
+    def apply(params, points: jnp.ndarray, freq_weights: jnp.ndarray | None = None):
+        return jax.vmap(lambda p: module.apply({"params": params}, p, freq_weights))(points)
 
     return init, apply
 

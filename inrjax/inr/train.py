@@ -30,7 +30,8 @@ from inrjax.inr import motion as motion_lib
 from inrjax.inr.batching import Batch, Batching
 from inrjax.inr.data import FitData
 from inrjax.inr.losses import masked_loss
-from inrjax.inr.motion_fit import MotionFit
+from inrjax.inr.motion_fit import MotionFit, TruthMap
+from inrjax.inr.pose_refine import PoseRefineConfig
 from inrjax.inr.siren import ModelConfig, make_field
 
 # Python-side count of how often run_chunk was traced (tests assert it compiles once).
@@ -105,6 +106,7 @@ class Hyper:
 
     ``motion_*``: the breathing correction's lr scale and regulariser weights
     (:class:`~inrjax.inr.motion.MotionConfig`); read only by a fit made with ``motion=``.
+    ``pose_*``: the pose refinement's (:class:`~inrjax.inr.pose_refine.PoseRefineConfig`).
     """
 
     lr: jnp.ndarray
@@ -112,13 +114,20 @@ class Hyper:
     motion_lr_scale: jnp.ndarray = 0.0
     motion_l2: jnp.ndarray = 0.0
     motion_smooth: jnp.ndarray = 0.0
+    motion_field_smooth: jnp.ndarray = 0.0
+    pose_lr_scale: jnp.ndarray = 0.0
+    pose_l2: jnp.ndarray = 0.0
+    pose_smooth: jnp.ndarray = 0.0
 
     @classmethod
-    def from_config(cls, cfg: TrainConfig, motion: motion_lib.MotionConfig | None = None) -> "Hyper":
-        m = motion or motion_lib.MotionConfig(lr_scale=0.0, l2=0.0, smooth=0.0)
+    def from_config(cls, cfg: TrainConfig, motion: motion_lib.MotionConfig | None = None,
+                    pose: PoseRefineConfig | None = None) -> "Hyper":
+        m = motion or motion_lib.MotionConfig(lr_scale=0.0, l2=0.0, smooth=0.0, field_smooth=0.0)
+        r = pose if pose is not None and pose.enabled else PoseRefineConfig(lr_scale=0.0, l2=0.0, smooth=0.0)
         f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
         return cls(lr=f32(cfg.lr), semantic_lambda=f32(cfg.semantic_lambda), motion_lr_scale=f32(m.lr_scale),
-                   motion_l2=f32(m.l2), motion_smooth=f32(m.smooth))
+                   motion_l2=f32(m.l2), motion_smooth=f32(m.smooth), motion_field_smooth=f32(m.field_smooth),
+                   pose_lr_scale=f32(r.lr_scale), pose_l2=f32(r.l2), pose_smooth=f32(r.smooth))
 
 
 @flax.struct.dataclass
@@ -126,8 +135,8 @@ class FitState:
     """Everything a fit needs to continue: checkpointed whole.
 
     Attributes:
-      params: Flax params of :class:`~inrjax.inr.siren.Field`; with a motion correction
-        ``{"field": <those>, "motion": {"w", "delta"}}`` (one optax state over both).
+      params: Flax params of :class:`~inrjax.inr.siren.Field`; with per-frame corrections
+        ``{"field": <those>, "motion": {"w", "delta", ...}, "pose": {"xi"}}`` (one optax state over all).
       opt_state: optax state.
       step: ``[]`` int32, optimiser steps scheduled so far (padding steps included).
       key: the fit's root PRNG key (raw uint32 ``[2]``).
@@ -164,6 +173,8 @@ class Fit(NamedTuple):
       total_steps, steps_per_chunk: optimiser steps of the fit and of one chunk.
       samples_per_step: samples each active step evaluates.
       batch_kind: ``"slice"`` or ``"pixels"``.
+      corrections: the per-frame corrections (pose refinement, breathing correction) of the fit:
+        :meth:`~inrjax.inr.motion_fit.MotionFit.corrected_poses` gives the poses they imply.
     """
 
     init: Callable
@@ -173,6 +184,7 @@ class Fit(NamedTuple):
     steps_per_chunk: int
     samples_per_step: int
     batch_kind: str
+    corrections: MotionFit
 
     @property
     def num_chunks(self) -> int:
@@ -199,7 +211,8 @@ def make_optimizer(hyper: Hyper, cfg: TrainConfig, decay_steps: int) -> optax.Gr
 
 
 def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, image_shape: tuple[int, int],
-             pixels_per_slice: int | None = None, motion: motion_lib.MotionConfig | None = None) -> Fit:
+             pixels_per_slice: int | None = None, motion: motion_lib.MotionConfig | None = None,
+             truth_map: TruthMap | None = None) -> Fit:
     """Build the pure functions of one fit.
 
     Args:
@@ -215,12 +228,15 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
       motion: fit every frame with a breathing correction (:mod:`inrjax.inr.motion`): frame
         ``i``'s points move by ``-(FitData.breath_mm[i] w + delta_i)`` before the field sees
         them. ``Fit.apply`` is then the canonical (exhale) field of ``params["field"]``; its
-        knobs come from ``Hyper.from_config(train_cfg, motion)``. ``None``: the plain model.
+        knobs come from ``Hyper.from_config(train_cfg, motion, model_cfg.pose_refine)``. ``None``:
+        the plain model. ``model_cfg.pose_refine.enabled`` adds per-frame pose corrections
+        (:mod:`inrjax.inr.pose_refine`).
+      truth_map: ``motion.field_from_truth``'s true breathing map (world mm, at ``FitData.time_s``).
     """
     init_field, apply_field = make_field(model_cfg)
     batching = Batching.plan(train_cfg, num_slots, image_shape, pixels_per_slice)
     total_steps = batching.total_steps
-    correction = MotionFit.plan(motion, num_slots, total_steps)
+    correction = MotionFit.plan(motion, num_slots, total_steps, image_shape, model_cfg.pose_refine, truth_map)
     apply = correction.field_apply(apply_field)
 
     def init(key: jax.Array, data: FitData, hyper: Hyper) -> FitState:
@@ -241,7 +257,8 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
 
         def loss_fn(params):
             unit = normalise(correction.to_canonical(params, data, world, sid), data.center_mm, data.half_extent_mm)
-            ip, logits = apply(params, unit)
+            weights = correction.frequency_weights(model_cfg.num_freqs, state.step, total_steps)
+            ip, logits = apply(params, unit) if weights is None else apply(params, unit, weights)
             loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
             return correction.add_penalties(loss, params, hyper), parts
 
@@ -266,4 +283,4 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
                        "kept_step": state.kept_step}
 
     return Fit(init, run_chunk, apply, total_steps, batching.steps_per_chunk, batching.samples_per_step,
-               train_cfg.batch)
+               train_cfg.batch, correction)

@@ -5,24 +5,23 @@ from __future__ import annotations
 import numpy as np
 
 from inrjax.data import calibration, synthetic
-from inrjax.inr.motion import corrected_poses
 from inrjax.mesh.boundary import area_radii
 from inrjax.sampling.grid import evaluate_points
 from inrjax.types import Sweep
 
 
 def evaluate_holdout(fit_apply, state, sweep: Sweep, mask: np.ndarray,
-                     breath_mm: np.ndarray | None = None) -> dict[str, float]:
+                     W_T_I: np.ndarray | None = None) -> dict[str, float]:
     """Intensity PSNR (peak 1) and label Dice on the held-out frames' (``mask [N]``) in-fan pixels.
 
-    ``state`` is a :class:`~inrjax.inr.train.FitState`. With a motion correction (``breath_mm``),
-    each held-out frame is first moved to the exhale reference (its residual translation is the
-    one the smoothness prior interpolated).
+    ``state`` is a :class:`~inrjax.inr.train.FitState`. ``W_T_I [N, 4, 4]``: the poses the fit's
+    corrections imply (:meth:`inrjax.inr.motion_fit.MotionFit.corrected_poses`: a held-out frame's
+    correction is the one the smoothness priors interpolated); default the sweep's.
     """
     if not mask.any():
         return {}
     fan = calibration.fan_mask(sweep.geometry)
-    W_T_I = corrected_poses(sweep.W_T_I, breath_mm, state.kept_params)
+    W_T_I = sweep.W_T_I if W_T_I is None else W_T_I
     pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
     p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)
     ip, logits = evaluate_points(fit_apply, state.kept_params, p)

@@ -52,7 +52,8 @@ def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict
     in the logs. ``W_T_I = W_T_E @ E_T_P @ P_T_I`` (paper eq. 1), ``trajectory`` = probe
     tip in W (mm), ``force`` = contact force along the probe axis (N). With the world's
     ``tracking`` source on, the poses are the recorded ones (:mod:`sim.world.tracking`, errors
-    drawn from ``tracking_seed``), not the true ones of the logs.
+    drawn from ``tracking_seed``), not the true ones of the logs; the true ones are then kept in
+    ``metadata["W_T_I_true"]`` (``[N][4][4]`` mm, nested lists).
     """
     lg = jax.tree_util.tree_map(np.asarray, logs)
     keep = lg.keep.astype(bool)
@@ -61,7 +62,9 @@ def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict
     W_T_E = lg.W_T_E.astype(np.float64)
     W_T_E[:, :3, 3] *= MM
     E_T_P = rb.E_T_P_mm(robot)
+    extra = {}
     if cfg.world.on("tracking"):
+        extra["W_T_I_true"] = pose_chain.image_to_world(W_T_E[keep], E_T_P, P_T_I).tolist()
         W_T_E, E_T_P = tracking.recorded_chain(cfg.world.tracking, robot, W_T_E, lg.qpos, lg.t_s, tracking_seed)
     W_T_E = W_T_E[keep]
     W_T_I = pose_chain.image_to_world(W_T_E, E_T_P, P_T_I)
@@ -70,6 +73,7 @@ def to_sweep(cfg: RolloutConfig, logs: FrameLog, robot: rb.Robot, metadata: dict
             "W_T_patient": rb.W_T_PATIENT_MM.tolist(), "frame_rate_hz": cfg.frame_rate_hz,
             "world": cfg.world.name}
     meta.update(metadata or {})
+    meta.update(extra)
     return Sweep(
         frames=lg.image[keep].astype(np.float32), labels=lg.mask[keep].astype(np.int32),
         W_T_I=W_T_I, P_T_I=P_T_I, timestamps=lg.t_s[keep].astype(np.float64),

@@ -15,14 +15,18 @@ from sim.world import breathing_field, pressure
 from sim.world.config import WorldConfig
 
 
+def breathing_rest_map(world: WorldConfig, vol: Anatomy, breath: br.BreathingParams, t_s):
+    """``p_seen [..., 3] -> p_rest [..., 3]`` (patient mm) of the breathing alone at ``t_s`` (s): the
+    non-rigid field with the world's ``breathing`` source, else the rigid offset."""
+    if world.on("breathing"):
+        return lambda p: breathing_field.rest_points(vol, breath, world.breathing, p, t_s)
+    return us.rigid_rest(breath, t_s)
+
+
 def rest_map(world: WorldConfig, vol: Anatomy, breath: br.BreathingParams, t_s, patient_T_P, force_n):
     """``p_seen [..., 3] -> p_rest [..., 3]`` at time ``t_s`` (s) with the probe at ``patient_T_P``
     ``[4, 4]`` (mm) pressing with ``force_n`` (N)."""
-    if world.on("breathing"):
-        def unbreathe(p):
-            return breathing_field.rest_points(vol, breath, world.breathing, p, t_s)
-    else:
-        unbreathe = us.rigid_rest(breath, t_s)
+    unbreathe = breathing_rest_map(world, vol, breath, t_s)
     if not world.on("pressure"):
         return unbreathe
     return lambda p: unbreathe(pressure.uncompressed_points(world.pressure, p, patient_T_P, force_n))

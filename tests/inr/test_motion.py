@@ -44,12 +44,12 @@ def _data(sweep):
     return make_fit_data(sweep, breath_mm=s), s
 
 
-def _tube_errors(fit, state, sweep, breath, phantom):
+def _tube_errors(fit, state, sweep, data, phantom):
     """``(radius error, wall error)`` in mm of the fitted exhale tube inside the imaged region:
     the equivalent radius of its cross-sections against the truth, and the area where fit and
     truth disagree per mm of true wall (the mean wall displacement; a tube smeared by breathing
     keeps its area but moves)."""
-    W_T_I = motion_lib.corrected_poses(sweep.W_T_I, breath, state.params)
+    W_T_I = fit.corrections.corrected_poses(state.params, data, sweep.W_T_I)
     fan = calibration.fan_mask(sweep.geometry)
     lo, hi = bounding_box_mm(W_T_I, fan)
     grid = Grid.covering(lo, hi, 1.0)
@@ -80,7 +80,7 @@ def test_motion_fit_recovers_w_and_beats_the_uncorrected_fit():
     for name, m in (("motion", mc), ("plain", None)):
         fit = make_fit(model, tc, sweep.num_frames, sweep.image_shape, motion=m)
         state, _ = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(tc, m), progress=False)
-        errs[name] = _tube_errors(fit, state, sweep, s if m else None, phantom)
+        errs[name] = _tube_errors(fit, state, sweep, data, phantom)
         if m:
             w = np.asarray(state.params["motion"]["w"])
     # x and z: across the tube; y runs along it, where a tube looks the same shifted (not observable)
