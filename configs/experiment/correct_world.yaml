@@ -4,7 +4,8 @@
 # (breathing=motion_nonrigid, inrjax/inr/deformation.py) against exhale gating and the translation
 # motion model, with the non-rigid oracle (breathing=motion_nonrigid_oracle: the simulator's true
 # breathing map) as the upper bound; realistic world, V1, V2 and five held-out random volunteers
-# (h1-h5, seeds 101-105), 3 fit seeds per job, meshed and scored as Table I. Two multiruns into one
+# (h1-h5, seeds 101-105), 3 fit seeds per job. Every mesh by marching cubes (the targets are accuracy,
+# not roughness, and the GPU machine has no pymeshlab for the paper chain). Two multiruns into one
 # folder (the second adds the pose refinement to gating and to the non-rigid model):
 #
 #   python -m inrjax -m experiment=correct_world hydra.sweep.dir=multirun/correct_world/<stamp>/modes
@@ -12,7 +13,7 @@
 #       hydra.sweep.dir=multirun/correct_world/<stamp>/pose
 #   python -m experiments.tables correct_world multirun/correct_world/<stamp>
 defaults:
-  - override /mesh: paper
+  - override /mesh: cubes
   - override /scan: free
 experiment: correct_world
 seeds: 3
