@@ -20,7 +20,8 @@ from experiments.figures import ablations, bars, motion, renders, trajectory
 TABLE1_LIKE = ("table1", "table1_paper", "table1_learned")
 # experiments with a table and no figure: name -> experiments.tables kind and its options
 TABLE_ONLY = {"perfect_masks": ["table1"], "select_encoding": ["selection"],
-              "select_slab": ["selection", "--key", "train.slab_mm"], "ablate_world": ["ablate_world"]}
+              "select_slab": ["selection", "--key", "train.slab_mm"], "ablate_world": ["ablate_world"],
+              "correct_world": ["correct_world"]}
 ABLATIONS = ("ablate_encoding", "ablate_size", "ablate_stride", "ablate_window", "ablate_qc", "ablate_mesh",
              "ablate_budget", "ablate_slab")
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from experiments import motion_tables, tables
+from experiments import correct_tables, motion_tables, tables
 from experiments.results import find_runs
 from inrjax.app import config as config_lib
 from inrjax.app import run as run_lib
@@ -330,3 +330,60 @@ def test_cohort_fits_once_and_equals_each_volunteers_own_run(table1_dir):
             # padded batch's rounding moves a voxel's probability by far less than 0.02
             np.testing.assert_allclose(a["inr"], b["inr"], atol=0.02)
     assert not (out / "v1" / "checkpoints").exists()  # the cohort's one fit checkpoints in out/
+
+
+def test_correct_world_modes_run_at_debug_tiny(table1_dir, tmp_path):
+    """The non-rigid model with the pose refinement, and the non-rigid oracle, through the whole job
+    (V1's tiny sweep of the table1 cache): the pose error against the truth before and after, the
+    field's fold check, the oracle learning nothing."""
+    base = ["experiment=correct_world", *TINY, "seeds=1", f"cache_dir={table1_dir / 'cache'}", "volunteer=v1"]
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        both = config_lib.to_typed(compose(config_name="config", overrides=[
+            *base, "breathing=motion_nonrigid", "inr.pose_refine.enabled=true"]))
+        oracle = config_lib.to_typed(compose(config_name="config", overrides=[*base, "breathing=motion_nonrigid_oracle"]))
+    assert both.motion.nonrigid and both.inr.pose_refine.enabled and oracle.motion.field_from_truth
+    m = run_lib.run(both, tmp_path / "both")
+    assert m["train_frames"] == m["frames"]  # every valid frame trains
+    assert m["pose_error_mm_before"] > 0.1 and np.isfinite(m["pose_error_mm_after"])  # the world's tracking error
+    assert m["pose_refine_translation_rms_mm"] > 0 and m["motion_field_min_jacobian_det"] > 0
+    m = run_lib.run(oracle, tmp_path / "oracle")
+    assert "inr" in m["methods"] and m["motion_w"] == [0.0, 0.0, 0.0]
+    runs = find_runs(tmp_path)
+    assert sorted(correct_tables.method_of(r) for r in runs) == ["motion_nonrigid+pose", "motion_nonrigid_oracle"]
+
+
+def _fake_correct_run(root: Path, vol: str, method: str, assd: float, diam_err: float, pose=(1.4, 1.3)) -> None:
+    d = root / f"{vol}_{method}"
+    d.mkdir(parents=True)
+    inr = {"assd_mm": assd, "hd95_mm": 2 * assd, "laplacian_mean_mm": 0.3, "diameter_error_mm": diam_err}
+    mode, _, refined = method.partition("+")
+    extra = {"pose_error_mm_before": pose[0], "pose_error_mm_after": pose[1]} if refined else {}
+    (d / "metrics.json").write_text(json.dumps({"train_frames": 100 if mode == "exhale" else 500, "frames": 500,
+                                                "methods": {"inr": inr}, **extra}))
+    motion = {"nonrigid": mode.startswith("motion_nonrigid"), "field_from_truth": mode.endswith("oracle")}
+    (d / "config.json").write_text(json.dumps({
+        "volunteer": {"name": vol, "breathing": {"mode": "free"}}, "data": {"kind": "sim"},
+        "breathing": {"mode": "exhale" if mode == "exhale" else "motion"}, "motion": motion,
+        "inr": {"pose_refine": {"enabled": bool(refined)}}}))
+
+
+def test_correct_world_findings_count_from_results(tmp_path):
+    # the non-rigid model beats gating on h1-h4 (ASSD and diameter), not on h5; the pose refinement
+    # halves the pose error on v1 only and makes h1's ASSD worse
+    for vol in ("v1", "h1", "h2", "h3", "h4", "h5"):
+        _fake_correct_run(tmp_path, vol, "exhale", 0.9, 2.0)
+        _fake_correct_run(tmp_path, vol, "motion", 0.8, 1.5)
+        _fake_correct_run(tmp_path, vol, "motion_nonrigid", 1.0 if vol == "h5" else 0.7, 1.0)
+        _fake_correct_run(tmp_path, vol, "exhale+pose", 0.95 if vol == "h1" else 0.9, 2.0,
+                          pose=(1.4, 0.6) if vol == "v1" else (1.4, 1.3))
+    runs = find_runs(tmp_path)
+    found = {claim: ok for claim, ok, _ in correct_tables.correct_findings(runs)}
+    assert found["the non-rigid model beats exhale gating on ASSD and |diameter error| on at least 4 of 5 "
+                 "held-out volunteers"] is True
+    assert found["the non-rigid model beats all frames, translation model on ASSD and |diameter error| on at "
+                 "least 4 of 5 held-out volunteers"] is True
+    assert found["pose refinement (exhale gating) removes at least half of the pose error"] is False
+    assert found["pose refinement (exhale gating): ASSD no worse on any volunteer"] is False
+    body = correct_tables.correct_world_table(runs)
+    assert body.count("\n") == 1 + 4 * 6 and "0.95" in body
+    assert "1.40 / 0.60" in correct_tables.pose_table(runs)
