@@ -18,9 +18,13 @@ with ``n = 5`` that is 125 control points, a few hundred FLOPs a point beside th
 hundreds of thousands, and no gather.
 
 Regularised by the squared differences of neighbouring control points (a membrane energy:
-the field's gradient, per (mm/mm)^2 between controls) plus a small L2, so it stays smooth;
-invertibility is checked after the fit (:func:`min_jacobian_det`, in ``metrics.json``): the
-map ``p -> p - D(p)`` is fold-free where ``det(I - dD/dp) > 0``.
+the field's gradient, per (mm/mm)^2 between controls) plus a small L2, so it stays smooth; and
+for invertibility by :func:`fold_penalty`: the map ``p -> p - D(p)`` cannot fold while ``D`` is a
+contraction, and a cubic B-spline's slope along an axis is bounded by its largest control
+difference over the control spacing, so that bound (at the sweep's largest state and rate) is
+held under ``margin`` (0.5: ``det(I - dD/dp) >= (1 - 0.5)^3`` wherever it holds). It costs
+nothing while the fields are gentle. The determinant itself is checked after the fit
+(:func:`min_jacobian_det`, in ``metrics.json``).
 """
 
 from __future__ import annotations
@@ -74,6 +78,22 @@ def regulariser(params: dict, smooth: jnp.ndarray, l2: float = 1e-3) -> jnp.ndar
         diffs = [jnp.mean(jnp.diff(c, axis=a) ** 2) for a in range(3)]
         total = total + sum(diffs) + l2 * jnp.mean(c**2)
     return smooth * total
+
+
+def fold_penalty(params: dict, state_max_mm: jnp.ndarray, rate_max_mm_s: jnp.ndarray, half_extent_mm: jnp.ndarray,
+                 margin: float = 0.5, weight: float = 100.0) -> jnp.ndarray:
+    """``weight`` x the mean squared excess over ``margin`` of the fields' slope bound
+    ``state_max |dA| / h + rate_max |dB| / h`` (per control difference and component; ``h`` the
+    control spacing in mm along that axis, ``half_extent_mm [3]`` the box's half size)."""
+    n = params["A"].shape[0]
+    total = jnp.zeros((), jnp.float32)
+    for axis in range(3):
+        h = 2.0 * half_extent_mm[axis] / (n - 3)
+        slope = state_max_mm * jnp.abs(jnp.diff(params["A"], axis=axis)) / h
+        if "B" in params:
+            slope = slope + rate_max_mm_s * jnp.abs(jnp.diff(params["B"], axis=axis)) / h
+        total = total + jnp.mean(jnp.maximum(slope - margin, 0.0) ** 2)
+    return weight * total
 
 
 def min_jacobian_det(params: dict, state_mm: float, rate_mm_s: float, bound: float,

@@ -153,7 +153,7 @@ class MotionFit:
             field_on = (step < self.warmup_steps) | (step >= self.warmup_steps + self.register_steps)
         return pixel_weight, joint, field_on
 
-    def add_penalties(self, loss: jnp.ndarray, params: dict, hyper: Hyper) -> jnp.ndarray:
+    def add_penalties(self, loss: jnp.ndarray, params: dict, hyper: Hyper, data: FitData) -> jnp.ndarray:
         """``loss`` plus the corrections' regularisers and the pull of ``w`` to its start."""
         if self.pose is not None:
             loss = loss + pose_refine.regulariser(params["pose"]["xi"], hyper.pose_l2, hyper.pose_smooth)
@@ -162,7 +162,10 @@ class MotionFit:
         m = params["motion"]
         loss = loss + motion_lib.regulariser(m, hyper.motion_l2, hyper.motion_smooth)
         if "A" in m:
-            loss = loss + deformation.regulariser({k: m[k] for k in ("A", "B") if k in m}, hyper.motion_field_smooth)
+            fields = {k: m[k] for k in ("A", "B") if k in m}
+            loss = loss + deformation.regulariser(fields, hyper.motion_field_smooth)
+            loss = loss + deformation.fold_penalty(fields, jnp.max(data.breath_mm), jnp.max(jnp.abs(data.breath_rate_mm_s)),
+                                                   data.half_extent_mm)
         return loss + motion_lib.w_prior_penalty(m, self.cfg)
 
     def scale_updates(self, updates: dict, hyper: Hyper, joint, field_on) -> dict:

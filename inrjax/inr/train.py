@@ -260,7 +260,7 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
             weights = correction.frequency_weights(model_cfg.num_freqs, state.step, total_steps)
             ip, logits = apply(params, unit) if weights is None else apply(params, unit, weights)
             loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
-            return correction.add_penalties(loss, params, hyper), parts
+            return correction.add_penalties(loss, params, hyper, data), parts
 
         (loss, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params)
         opt = make_optimizer(hyper, train_cfg, total_steps)

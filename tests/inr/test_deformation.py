@@ -120,3 +120,11 @@ def test_oracle_maps_by_the_truth_and_learns_nothing():
                                -np.asarray(shift)[None] - 0.1 * np.asarray(data.time_s)[:, None], atol=1e-4)
     with pytest.raises(ValueError, match="true breathing map"):
         make_fit(TINY, TRAIN, sweep.num_frames, sweep.image_shape, motion=cfg)
+
+
+def test_fold_penalty_is_zero_for_gentle_fields_and_grows_past_the_margin():
+    n, half = 5, jnp.asarray([40.0, 40.0, 40.0])  # control spacing 40 mm
+    gentle = {"A": jnp.zeros((n, n, n, 3)).at[2, :, :, 2].set(0.5)}  # steps of 0.5 mm/mm over 40 mm
+    assert float(deformation.fold_penalty(gentle, 5.0, 0.0, half)) == 0.0  # slope 5 * 0.5 / 40 < 0.5
+    steep = {"A": jnp.zeros((n, n, n, 3)).at[2, :, :, 2].set(8.0)}  # slope 5 * 8 / 40 = 1.0 > 0.5
+    assert float(deformation.fold_penalty(steep, 5.0, 0.0, half)) > 0.0
