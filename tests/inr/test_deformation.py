@@ -128,3 +128,44 @@ def test_fold_penalty_is_zero_for_gentle_fields_and_grows_past_the_margin():
     assert float(deformation.fold_penalty(gentle, 5.0, 0.0, half)) == 0.0  # slope 5 * 0.5 / 40 < 0.5
     steep = {"A": jnp.zeros((n, n, n, 3)).at[2, :, :, 2].set(8.0)}  # slope 5 * 8 / 40 = 1.0 > 0.5
     assert float(deformation.fold_penalty(steep, 5.0, 0.0, half)) > 0.0
+
+
+def test_the_model_class_represents_the_realistic_worlds_breathing():
+    """Least squares over V1's abdomen through two breaths: the simulator's true non-rigid breathing
+    (depth coupling, caudal falloff, craniocaudal lag, pitch) left over by the translation model
+    (``s w + delta(t)``: any one translation per instant) is > 0.5 mm RMS; the non-rigid form
+    (``+ s A(x) + r B(x)``, 5^3 cubic B-splines, driven by the skin's state and rate only) leaves
+    under a tenth of it."""
+    from sim import breathing as br
+    from sim.anatomy import presets
+    from sim.world import breathing_field as bf
+
+    vol, breath = presets.v1().build()
+    cfg = bf.NonRigidBreathingConfig()
+    c = np.asarray(bf.mid_point(vol))
+    skin = float(vol.skin_z(c[0], c[1]))
+    lo, hi = np.array([c[0] - 30, c[1] - 45, skin - 110]), np.array([c[0] + 30, c[1] + 45, skin - 15])
+    rng = np.random.default_rng(0)
+    pts = lo + (hi - lo) * rng.uniform(size=(300, 3))
+    starts = np.asarray(breath.starts_s)
+    times = np.linspace(starts[1], starts[3], 32)
+    unit = jnp.asarray(2 * (pts - lo) / (hi - lo) - 1, jnp.float32)
+    basis = np.asarray(jnp.einsum("pi,pj,pk->pijk", *(deformation.bspline_basis(unit[:, k], 5) for k in range(3)))
+                       ).reshape(len(pts), -1)  # [P, 125]
+    rows, target = {"rigid": [], "nonrigid": []}, []
+    for k, t in enumerate(times):
+        true = np.asarray(jnp.asarray(pts, jnp.float32) - bf.rest_points(vol, breath, cfg, jnp.asarray(pts, jnp.float32), t))
+        s = float(br.skin_offset_mm(breath, t))
+        r = (float(br.skin_offset_mm(breath, t + 1e-2)) - float(br.skin_offset_mm(breath, t - 1e-2))) / 2e-2
+        per_time = np.zeros((len(pts), len(times)))
+        per_time[:, k] = 1.0  # delta(t): one translation per instant
+        rows["rigid"].append(np.concatenate([s * np.ones((len(pts), 1)), per_time], 1))
+        rows["nonrigid"].append(np.concatenate([s * basis, r * basis, per_time], 1))
+        target.append(true)
+    target = np.concatenate(target)  # [T P, 3]
+    rms = {}
+    for name, blocks in rows.items():
+        X = np.concatenate(blocks)
+        coef = np.linalg.lstsq(X, target, rcond=None)[0]
+        rms[name] = float(np.sqrt(np.mean(np.sum((X @ coef - target) ** 2, -1))))
+    assert rms["rigid"] > 0.5 and rms["nonrigid"] < 0.1 * rms["rigid"], rms  # measured 0.89 and 0.016 mm
