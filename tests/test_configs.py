@@ -47,7 +47,9 @@ def test_default_config_is_typed():
 
 @pytest.mark.parametrize("override", ["mesh.fps_spacing_mm=0", "mesh.fps_spacing_mm=-1.0", "mesh.fps_k=0",
                                       "inr.dtype=float16", "train.grad_clip_norm=-1",
-                                      "train.adam_eps=0", "train.keep=final", "train.ema_decay=1.0"])
+                                      "train.adam_eps=0", "train.keep=final", "train.ema_decay=1.0",
+                                      "inr.pose_refine.radius_mm=0", "inr.pose_refine.c2f_end=2.0",
+                                      "motion.grid_points=3", "motion.field_bound=0"])
 def test_bad_mesh_density_is_refused_before_the_run(override):
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[override])
@@ -118,3 +120,13 @@ def test_world_group_defaults_to_realistic_and_takes_knobs():
     old = json.loads(json.dumps(config_lib.as_dict(ideal)))
     del old["world"]
     assert config_lib.to_typed(old).world.name == "ideal"
+
+
+def test_pose_refinement_and_the_nonrigid_model_take_their_knobs():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        typed = config_lib.to_typed(compose(config_name="config", overrides=[
+            "breathing=motion_nonrigid", "inr.pose_refine.enabled=true", "inr.pose_refine.smooth=2.5"]))
+        with pytest.raises(Exception, match="pose_refine"):  # a typo in the nested node, refused by name
+            config_lib.to_typed(compose(config_name="config", overrides=["+inr.pose_refine.smoth=1"]))
+    assert typed.inr.pose_refine.enabled and typed.inr.pose_refine.smooth == 2.5 and typed.motion.nonrigid
+    assert typed.breathing.mode == "motion" and config_lib.to_typed(config_lib.as_dict(typed)) == typed
