@@ -191,32 +191,34 @@ class MotionFit:
             mot = {**mot, "w": mot["w"] - jnp.dot(mot["w"], a) * a}
         return {**out, "motion": mot}
 
-    def corrected_poses(self, params: dict, data: FitData, W_T_I: np.ndarray, lattice: int = 5,
-                        breathing: bool = True) -> np.ndarray:
-        """``[N, 4, 4]`` float64 poses mapping each frame's pixels to the canonical anatomy: the
-        least-squares affine map of a ``lattice^2`` grid of its pixels through :meth:`to_canonical`
-        (exact for pose corrections and translations, the best plane map of a non-rigid one). The
-        normal column keeps its length and is re-made normal to the corrected plane. ``W_T_I``
-        as it is without corrections; ``breathing=False``: the refined poses (pose correction only)."""
+    def corrected_poses(self, params: dict, data: FitData, W_T_I: np.ndarray, breathing: bool = True) -> np.ndarray:
+        """``[N, 4, 4]`` float64 rigid poses of the frames in the canonical anatomy: each frame's pose
+        correction (exact: its SE(3) about the frame centre), then the breathing correction's
+        displacement at the frame centre as a translation (exact for the translation model; a
+        non-rigid correction varies over the frame, and a pose cannot hold that: the fit itself
+        maps every point exactly, the grid, coverage, compounding and held-out frames use these).
+        Rigid on purpose: compounding the frames through the best affine plane map of the true
+        breathing (V1, realistic world) gave ASSD 1.47 mm against 0.92 for the centre's translation.
+        ``W_T_I`` as it is without corrections; ``breathing=False``: the refined poses only."""
         if not self.active or not isinstance(params, dict):
             return W_T_I
-        h, w = self.image_shape
-        n = len(W_T_I)
-        uu, vv = np.meshgrid(np.linspace(0, w - 1, lattice), np.linspace(0, h - 1, lattice))
-        uv1 = np.stack([uu.ravel(), vv.ravel(), np.ones(uu.size)], -1)  # [K, 3]
-        T = np.asarray(W_T_I, np.float64)
-        world = np.einsum("nij,kj->nki", T[:, :3, [0, 1, 3]], uv1)  # [N, K, 3]
-        sid = np.repeat(np.arange(n), uv1.shape[0])
-        moved = np.asarray(jax.device_get(self.to_canonical(jax.device_get(params), data,
-                                                            jnp.asarray(world.reshape(-1, 3), jnp.float32),
-                                                            jnp.asarray(sid, jnp.int32), breathing)), np.float64)
-        # the shift is fitted, not the points: float32 world coordinates would round the pose itself
-        shift = moved.reshape(n, -1, 3) - world.astype(np.float32).astype(np.float64)
-        fit_shift = np.linalg.lstsq(uv1, shift.transpose(1, 0, 2).reshape(len(uv1), -1), rcond=None)[0]
-        out = T.copy()
-        out[:, :3, [0, 1, 3]] += fit_shift.reshape(3, n, 3).transpose(1, 2, 0)
-        normal = np.cross(out[:, :3, 0], out[:, :3, 1])
-        normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-        side = np.where(np.sum(normal * T[:, :3, 2], -1, keepdims=True) < 0, -1.0, 1.0)
-        out[:, :3, 2] = side * normal * np.linalg.norm(T[:, :3, 2], axis=-1, keepdims=True)
+        params = jax.device_get(params)
+        out = np.array(W_T_I, np.float64, copy=True)
+        centre = np.asarray(frame_centres(jnp.asarray(out), self.image_shape), np.float64)  # [N, 3]
+        n = len(out)
+        if self.pose is not None:
+            xi = np.asarray(params["pose"]["xi"], np.float64)[:n]
+            rot, t = (np.asarray(a, np.float64) for a in
+                      pose_refine.se3_exp(jnp.asarray(xi[:, :3] / self.pose.radius_mm), jnp.asarray(xi[:, 3:])))
+            G = np.tile(np.eye(4), (n, 1, 1))
+            G[:, :3, :3] = rot
+            G[:, :3, 3] = centre + t - np.einsum("nij,nj->ni", rot, centre)
+            out = G @ out
+            centre = centre + t
+        if self.cfg is None or not breathing:
+            return out
+        no_pose = dataclasses.replace(self, pose=None)
+        c32 = jnp.asarray(centre, jnp.float32)
+        moved = no_pose.to_canonical(params, data, c32, jnp.arange(n, dtype=jnp.int32))
+        out[:, :3, 3] += np.asarray(moved - c32, np.float64)  # the shift, not the float32 points
         return out
