@@ -99,10 +99,14 @@ def correct_findings(runs: list[Run]) -> list[tuple[str, bool, str]]:
         ok = [v for v, x, y in halved if isinstance(x, float) and isinstance(y, float) and y <= 0.5 * x]
         out.append((f"pose refinement ({METHOD_NAMES[base]}) removes at least half of the pose error", len(ok) == len(pairs),
                     ", ".join(f"{v.upper()} {x:.2f} -> {y:.2f} mm" for v, x, y in halved)))
-        worse = [(v, _inr(a, "assd_mm"), _inr(b, "assd_mm")) for v, a, b in pairs]
-        bad = [v for v, x, y in worse if x is not None and y is not None and y > x]
-        out.append((f"pose refinement ({METHOD_NAMES[base]}): ASSD no worse on any volunteer", not bad,
-                    ", ".join(f"{v.upper()} {x:.2f} -> {y:.2f}" for v, x, y in worse if x is not None and y is not None)))
+        worse = [(v, _inr(a, "assd_mm"), _inr(b, "assd_mm"), max(_inr(a, "assd_mm_std") or 0.0, _inr(b, "assd_mm_std") or 0.0))
+                 for v, a, b in pairs]
+        worse = [w for w in worse if w[1] is not None and w[2] is not None]
+        evidence = ", ".join(f"{v.upper()} {x:.2f} -> {y:.2f}" for v, x, y, _ in worse)
+        out.append((f"pose refinement ({METHOD_NAMES[base]}): ASSD no worse on any volunteer",
+                    not [v for v, x, y, _ in worse if y > x], evidence))
+        out.append((f"pose refinement ({METHOD_NAMES[base]}): ASSD no worse than one seed sd on any volunteer",
+                    not [v for v, x, y, sd in worse if y > x + sd], evidence))
     for other in ("exhale", "motion"):
         wins, cells = 0, []
         for v in held:
