@@ -91,7 +91,12 @@ def own_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("own_sweeps") / "cache"
 
 
-@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e not in ("table1", *OWN_SWEEPS)])
+# correct_world's first grid point (V1, gating) is ablate_world's; its own test below runs its
+# other modes instead
+COVERED_ELSEWHERE = ("correct_world",)
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e not in ("table1", *OWN_SWEEPS, *COVERED_ELSEWHERE)])
 def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
     run_first_grid_point(experiment, table1_dir / "cache", tmp_path)
 
