@@ -30,6 +30,7 @@ from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
 from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
+from inrjax.metrics.pose_error import refined_pose_errors
 from inrjax.metrics.scoring import score_methods
 from inrjax.metrics.seeds import seed_summary
 from inrjax.metrics.truth import truth_max_diameter, truth_probability
@@ -169,7 +170,9 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
     metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, p.held, W) for st, W in zip(states, poses)]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth.motion_w))
-    metrics.update(correction_metrics(fit, states, p.data, sweep, truth, train_mask))
+    metrics.update(correction_metrics(fit, states, p.data, train_mask))
+    if fit.corrections.pose is not None and truth.W_T_I is not None:  # the refined poses against the truth
+        metrics.update(refined_pose_errors(fit, states, p.data, sweep, truth.W_T_I, train_mask))
     metrics.update(p.motion_start)
 
     # Sample: the canonical (exhale) field is supported where the corrected frames lie (seed 0's

@@ -10,7 +10,6 @@ import numpy as np
 
 from inrjax.inr import deformation, pose_refine
 from inrjax.inr import motion as motion_lib
-from inrjax.metrics.pose_error import pose_errors
 
 log = logging.getLogger(__name__)
 
@@ -59,22 +58,16 @@ def motion_metrics(states: list, breath_mm: np.ndarray, train_mask: np.ndarray, 
     return out
 
 
-def correction_metrics(fit, states: list, data, sweep, truth, train_mask: np.ndarray) -> dict[str, Any]:
+def correction_metrics(fit, states: list, data, train_mask: np.ndarray) -> dict[str, Any]:
     """What the per-frame corrections of ``fit`` (:class:`~inrjax.inr.train.Fit`) learned, over the
     training frames, for each seed's state in ``states`` (means over seeds): the pose corrections'
-    RMS and, where ``truth.W_T_I`` is known, the pose error before and after; the non-rigid
-    breathing field's smallest Jacobian determinant (at the largest breathing state and rate)."""
+    RMS; the non-rigid breathing field's smallest Jacobian determinant (at the largest breathing
+    state and rate, the worst seed's)."""
     c, frames, out = fit.corrections, np.flatnonzero(train_mask), {}
     params = [jax.device_get(st.kept_params) for st in states]
     if c.pose is not None:
         per = [pose_refine.summary(p["pose"]["xi"], frames, c.pose.radius_mm) for p in params]
         out.update({k: float(np.mean([m[k] for m in per])) for k in per[0]})
-        if truth is not None and truth.W_T_I is not None:
-            before = pose_errors(sweep.W_T_I, truth.W_T_I, sweep.image_shape, frames)
-            after = [pose_errors(c.corrected_poses(p, data, sweep.W_T_I, breathing=False), truth.W_T_I,
-                                 sweep.image_shape, frames) for p in params]
-            out.update({f"{k}_before": v for k, v in before.items()})
-            out.update({f"{k}_after": float(np.mean([a[k] for a in after])) for k in before})
     if c.cfg is not None and "A" in params[0].get("motion", {}):
         s_max = float(np.max(np.asarray(data.breath_mm)))
         r_max = float(np.max(np.abs(np.asarray(data.breath_rate_mm_s))))

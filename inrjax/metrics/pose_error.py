@@ -37,3 +37,15 @@ def pose_errors(W_T_I: np.ndarray, W_T_I_true: np.ndarray, image_shape: tuple[in
             "pose_error_deg": float(np.degrees(np.mean(rel.magnitude()))),
             "pose_error_relative_mm": float(np.mean(np.linalg.norm(e - e.mean(0), axis=-1))),
             "pose_error_relative_deg": float(np.degrees(np.mean((common.inv() * rel).magnitude())))}
+
+
+def refined_pose_errors(fit, states: list, data, sweep, W_T_I_true: np.ndarray, train_mask: np.ndarray) -> dict[str, float]:
+    """:func:`pose_errors` over the training frames of the sweep's recorded poses (``*_before``)
+    and of each seed's refined ones (``*_after``, the seed mean; ``fit.corrections.corrected_poses``
+    without the breathing correction)."""
+    frames = np.flatnonzero(train_mask)
+    before = pose_errors(sweep.W_T_I, W_T_I_true, sweep.image_shape, frames)
+    after = [pose_errors(fit.corrections.corrected_poses(st.kept_params, data, sweep.W_T_I, breathing=False),
+                         W_T_I_true, sweep.image_shape, frames) for st in states]
+    return {**{f"{k}_before": v for k, v in before.items()},
+            **{f"{k}_after": float(np.mean([a[k] for a in after])) for k in before}}
