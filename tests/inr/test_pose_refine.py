@@ -173,3 +173,17 @@ def test_refinement_seeds_vmap_and_resume_exactly(tmp_path):
     run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store(), stop_after_chunks=2)
     got, _ = run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store())
     jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=0, atol=1e-6), got.params, singles[0])
+
+
+def test_coarse_to_fine_fit_starts_on_the_raw_coordinates():
+    """BARF schedule over the first half: at step 0 every frequency weighs 0, so the encoded point is
+    the raw point followed by zeros; the fit trains (finite loss) and its corrections move."""
+    sweep = _tube()
+    data = make_fit_data(sweep)
+    cfg = dataclasses.replace(POSE, c2f_end=0.5)
+    fit = make_fit(dataclasses.replace(TINY, pose_refine=cfg), TRAIN, sweep.num_frames, sweep.image_shape)
+    w0 = fit.corrections.frequency_weights(TINY.num_freqs, jnp.int32(0), fit.total_steps)
+    p = jnp.asarray([0.2, -0.4, 0.7])
+    np.testing.assert_array_equal(positional_encoding(p, TINY.num_freqs, True, w0)[3:], 0.0)
+    state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(TRAIN, None, cfg), progress=False)
+    assert np.isfinite(hist[-1]["loss"]) and np.abs(np.asarray(state.params["pose"]["xi"])).max() > 0
