@@ -12,6 +12,13 @@
 #   python -m inrjax -m experiment=correct_world breathing=exhale,motion_nonrigid inr.pose_refine.enabled=true \
 #       hydra.sweep.dir=multirun/correct_world/<stamp>/pose
 #   python -m experiments.tables correct_world multirun/correct_world/<stamp>
+#
+# Runtime (2 CPU cores, 2026-12-24): 37 jobs (the oracle on V1, V2 only) 73 min of job time, about
+#   2 min a job plus 1.5 min per volunteer's sweep. Measured (results/experiments/correct_world.md):
+#   pose refinement leaves every pose error as it was (0.67-3.10 mm, almost all of it one offset of
+#   the whole sweep, which the images cannot see); the non-rigid model beats gating on ASSD and
+#   |diameter error| on 1 of 5 held-out volunteers (target 4), the translation model on 1 of 5; the
+#   true breathing map is 0.01-0.03 mm ASSD better than the translation model on V1 and V2.
 defaults:
   - override /mesh: cubes
   - override /scan: free
