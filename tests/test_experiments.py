@@ -102,8 +102,10 @@ def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
 
 
 # perfect_masks simulates its own sweeps with a second robot loop to compile (~50 s alone on a
-# quiet 2-core machine): `slow`, to keep the default suite under 10 minutes
-SLOW_OWN_SWEEPS = ("perfect_masks",)
+# quiet 2-core machine): `slow`, to keep the default suite short; so are ablate_budget and
+# ablate_slab, which share its perfect-mask sweep (without it each simulates it: 119 s for
+# ablate_budget in the 2026-12-24 suite) and vary knobs the default tests cover (train.steps, slab_mm)
+SLOW_OWN_SWEEPS = ("perfect_masks", "ablate_budget", "ablate_slab")
 
 
 @pytest.mark.xdist_group("experiments_own_sweeps")

@@ -72,9 +72,9 @@ def _sweep():
     return sweep, make_fit_data(sweep, breath_mm=s)
 
 
-def test_nonrigid_fit_starts_as_the_translation_model_moves_its_fields_and_resumes(tmp_path):
+def test_nonrigid_fit_starts_as_the_translation_model_and_moves_its_fields():
     """Frozen fields (field lr = w's lr = 0, no residual): the same field as the translation model's;
-    on, the fields move; seeds vmap; a stopped fit resumes exactly."""
+    on, the fields move."""
     sweep, data = _sweep()
     nonrigid = motion_lib.MotionConfig(nonrigid=True)
     fit = make_fit(TINY, TRAIN, sweep.num_frames, sweep.image_shape, motion=nonrigid)
@@ -83,10 +83,20 @@ def test_nonrigid_fit_starts_as_the_translation_model_moves_its_fields_and_resum
     a, _ = run_fit(rigid, data, jax.random.PRNGKey(1), Hyper.from_config(TRAIN, frozen), progress=False)
     b, _ = run_fit(fit, data, jax.random.PRNGKey(1), Hyper.from_config(TRAIN, frozen), progress=False)
     jax.tree.map(lambda x, y: np.testing.assert_array_equal(x, y), a.params["field"], b.params["field"])
+    c, _ = run_fit(fit, data, jax.random.PRNGKey(1), Hyper.from_config(TRAIN, nonrigid), progress=False)
+    assert float(jnp.abs(c.params["motion"]["A"]).max()) > 1e-4 and float(jnp.abs(c.params["motion"]["B"]).max()) > 1e-4
+
+
+# the vmap and resume machinery is the same for every params tree (tested in the default suite on
+# the translation model and the pose refinement); the non-rigid fields' own check is `slow`
+@pytest.mark.slow
+def test_nonrigid_fit_seeds_vmap_and_resume_exactly(tmp_path):
+    sweep, data = _sweep()
+    nonrigid = motion_lib.MotionConfig(nonrigid=True)
+    fit = make_fit(TINY, TRAIN, sweep.num_frames, sweep.image_shape, motion=nonrigid)
     hyper = Hyper.from_config(TRAIN, nonrigid)
     keys = [jax.random.PRNGKey(s) for s in range(2)]
     singles = [run_fit(fit, data, k, hyper, progress=False)[0].params for k in keys]
-    assert float(jnp.abs(singles[0]["motion"]["A"]).max()) > 1e-4 and float(jnp.abs(singles[0]["motion"]["B"]).max()) > 1e-4
     stack = lambda *xs: jnp.stack(xs)  # noqa: E731
     st, _ = run_fit(fit, jax.tree.map(stack, data, data), jnp.stack(keys), jax.tree.map(stack, hyper, hyper),
                     cohort=True, progress=False)
