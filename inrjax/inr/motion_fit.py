@@ -92,10 +92,6 @@ class MotionFit:
         phases' losses weigh different pixels or hold the field still."""
         return self.warmup_steps + self.register_steps
 
-    def field_params(self, params: dict) -> dict:
-        """The field's own params of the fit's params."""
-        return params["field"] if self.active else params
-
     def field_apply(self, apply_field: Callable) -> Callable:
         """``apply(params, points [..., 3] in [-1, 1]^3) -> (intensity, logits)`` of the fit's
         params from the field's own ``apply_field``: the canonical (exhale) field."""
