@@ -173,7 +173,7 @@ def radius_error_mm(fit_apply, state, sweep, train_mask, spacing_mm: float = 1.0
 
     key = (id(sweep), spacing_mm, np.asarray(train_mask).tobytes())
     if key not in _GRIDS:  # the grid and the coverage are the sweep's, not the fit's: once
-        fan = calibration.fan_mask(sweep.geometry)
+        fan = calibration.data_mask(sweep)
         lo, hi = bounding_box_mm(sweep.W_T_I[train_mask], fan)
         # a long sweep (300 frames of the tube: 600 mm) at 1 mm exceeds the grid's 512 per axis
         spacing_mm = max(spacing_mm, float(np.max(np.asarray(hi) - np.asarray(lo))) / 500.0)

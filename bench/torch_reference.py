@@ -187,7 +187,7 @@ def main() -> None:
     sweep, _ = common.paper_sweep(args.frames, args.px)
     from inrjax.data import calibration
 
-    fan = calibration.fan_mask(sweep.geometry).reshape(-1)
+    fan = calibration.data_mask(sweep).reshape(-1)
     from inrjax.inr.data import make_fit_data
 
     fd = make_fit_data(sweep)

@@ -84,6 +84,8 @@ class Sweep:
       trajectory: optional ``[N, 3]`` probe-tip position in W, mm.
       force: optional ``[N]`` contact force along the probe axis, N.
       button: optional ``[N]`` bool, breath-hold button pressed.
+      pixel_mask: optional ``[H, W]`` bool, the pixels that carry data (a PLUS config's fan and clip
+        rectangle); None: the probe geometry's fan (:func:`inrjax.data.calibration.data_mask`).
       metadata: free-form JSON-serialisable dict (volunteer id, source file, ...).
     """
 
@@ -98,6 +100,7 @@ class Sweep:
     trajectory: np.ndarray | None = None
     force: np.ndarray | None = None
     button: np.ndarray | None = None
+    pixel_mask: np.ndarray | None = None
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:

@@ -163,7 +163,7 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
         metrics.update(kept_loss=float(states[0].kept_loss),
                        **({"kept_epoch": kept_step // sweep.num_frames} if cfg.train.batch == "slice"
                           else {"kept_step": kept_step}))
-    fan = calibration.fan_mask(sweep.geometry)
+    fan = calibration.data_mask(sweep)
     metrics.update(label_head_check(history, labels, train_mask, p.semantic_weight, fan))
     # each seed's poses as its corrections (pose refinement, breathing) imply
     poses = [fit.corrections.corrected_poses(st.kept_params, p.data, sweep.W_T_I) for st in states]

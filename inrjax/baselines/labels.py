@@ -79,7 +79,7 @@ def compounded_probability(cfg: BaselineConfig, sweep: Sweep, labels: np.ndarray
                     "between frames and a fragmented baseline mesh (baseline.coarsen_to_pixels=true "
                     "avoids it)", finest, pixel)
     cgrid = Grid(origin_mm=tuple(grid.origin_mm), spacing_mm=spacing, shape=shape)
-    fan = calibration.fan_mask(sweep.geometry)
+    fan = calibration.data_mask(sweep)
     masks = np.where(fan, (labels > 0).astype(np.float32), 0.0)
     res = comp.compound(masks, sweep.W_T_I, train_mask, opts, cgrid)
     volume = cgrid.xyz_from_zyx(np.asarray(res.volume, np.float32))

@@ -82,6 +82,12 @@ def fan_mask(geom: ProbeGeometry) -> np.ndarray:
     return inside_r & inside_phi
 
 
+def data_mask(sweep) -> np.ndarray:
+    """``[H, W]`` bool: the pixels of ``sweep``'s frames that carry data, its own ``pixel_mask`` (a PLUS
+    fan and clip rectangle) or else its probe's :func:`fan_mask`."""
+    return fan_mask(sweep.geometry) if sweep.pixel_mask is None else np.asarray(sweep.pixel_mask, bool)
+
+
 def pixels_to_probe(geom_or_T, uv: np.ndarray) -> np.ndarray:
     """Map pixel coordinates ``uv [..., 2]`` to probe-frame mm ``[..., 3]``.
 

@@ -7,13 +7,17 @@ is run by the application (:mod:`inrjax.app.simulate`): the core does not import
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
+
+import numpy as np
 
 from inrjax import settings
-from inrjax.data import synthetic
+from inrjax.data import synthetic, temporal
+from inrjax.data.frames import read_frame_folder, read_stack
 from inrjax.data.sweeps import load_sweep
-from inrjax.types import Sweep, Truth
+from inrjax.types import Sweep, SweepError, Truth
 
-KINDS = ("synthetic", "npz", "plus", "sim")
+KINDS = ("synthetic", "npz", "plus", "frames", "sim")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -22,8 +26,19 @@ class DataConfig:
 
     Attributes:
       kind: ``synthetic`` (analytic tube), ``npz`` (a saved Sweep), ``plus`` (PLUS sequence
-        + config XML) or ``sim`` (the simulated robot + volunteer).
-      path, plus_config: the file (``npz``, ``plus``) and the PLUS config XML (``plus``).
+        + config XML), ``frames`` (a folder of frames and poses, :mod:`inrjax.data.frames`) or ``sim``
+        (the simulated robot + volunteer).
+      path, plus_config: the file (``npz``, ``plus``) or folder (``frames``), and the PLUS config XML
+        (``plus``: ImageToProbe, and the fan and clip rectangle the INR trains within).
+      probe: ``frames``: the probe YAML (a path, or a shipped one's name, e.g. ``ultranerf_synthetic``);
+        None: ``probe.yaml`` in the folder.
+      masks: labels: ``plus``, a second sequence file or a folder of label images, one a frame;
+        ``frames``, a folder or stack (default: the folder's ``masks*``). Pixels > 0 are the vessel.
+      time_offset_s: the images' time against the poses', s: frame ``i`` (stamped ``t_i``) takes the pose
+        at ``t_i + time_offset_s``, interpolated between tracker samples (SLERP, linear); frames whose
+        time falls outside the tracked span are marked invalid (:mod:`inrjax.data.temporal`).
+      estimate_time_offset: estimate the offset from the data (:func:`inrjax.data.temporal.estimate_time_offset`)
+        and report it in ``metrics.json`` (it is not applied: set ``time_offset_s`` to use it).
       num_frames, width_px, height_px, length_mm, radius_mm, breathing_mm, breathing_period_s,
         breathing_w, frame_rate_hz: ``synthetic``: the tube sweep (``breathing_w`` ``[3]``: the
         tube's motion per mm of skin motion).
@@ -34,6 +49,10 @@ class DataConfig:
     kind: str = "synthetic"
     path: str | None = None
     plus_config: str | None = None
+    probe: str | None = None
+    masks: str | None = None
+    time_offset_s: float = 0.0
+    estimate_time_offset: bool = False
     num_frames: int = 48
     width_px: int = 64
     height_px: int = 64
@@ -55,10 +74,21 @@ class DataConfig:
         for key in ("length_mm", "radius_mm", "breathing_period_s", "frame_rate_hz"):
             settings.positive(f"data.{key}", getattr(self, key))
         settings.at_least("data.breathing_mm", self.breathing_mm, 0.0)
+        if not abs(self.time_offset_s) <= 2.0:
+            raise settings.SettingError(f"data.time_offset_s={self.time_offset_s}: expected a finite offset of at "
+                                        "most 2 s (tracker-to-video latencies are tens of ms)")
+        if self.masks is not None and self.kind not in ("plus", "frames"):
+            raise settings.SettingError(f"data.masks applies to data=plus and data=frames, not data={self.kind}")
 
 
 def load_data(cfg: DataConfig) -> tuple[Sweep, Truth]:
-    """The sweep of ``cfg`` (``synthetic``, ``npz`` or ``plus``) and its truth (the tube's only)."""
+    """The sweep of ``cfg`` (``synthetic``, ``npz``, ``plus`` or ``frames``) and its truth (the tube's only),
+    its images shifted by ``time_offset_s`` against its poses."""
+    sweep, truth = _read(cfg)
+    return (temporal.shift_images(sweep, cfg.time_offset_s) if cfg.time_offset_s else sweep), truth
+
+
+def _read(cfg: DataConfig) -> tuple[Sweep, Truth]:
     if cfg.kind == "synthetic":
         geom = synthetic.default_geometry(cfg.width_px, cfg.height_px)
         phantom = synthetic.TubePhantom(radius_mm=cfg.radius_mm)
@@ -78,5 +108,24 @@ def load_data(cfg: DataConfig) -> tuple[Sweep, Truth]:
 
         if not cfg.path:
             raise settings.SettingError("data.path (a PLUS .igs.mha/.seq.mha/.seq.nrrd) is required for data=plus")
-        return read_plus_sweep(cfg.path, cfg.plus_config), Truth()
+        sweep = read_plus_sweep(cfg.path, cfg.plus_config)
+        if cfg.masks is not None:
+            sweep = sweep.replace(labels=read_masks(cfg.masks, sweep.frames.shape))
+        return sweep, Truth()
+    if cfg.kind == "frames":
+        if not cfg.path:
+            raise settings.SettingError("data.path (a folder of frames and poses) is required for data=frames")
+        return read_frame_folder(cfg.path, cfg.probe, cfg.masks), Truth()
     raise settings.SettingError(f"data.kind={cfg.kind!r}: the simulator's sweeps are loaded by inrjax.app.simulate")
+
+
+def read_masks(path: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``[N, H, W]`` int32 labels (pixels > 0: class 1) of a PLUS recording from a second sequence file
+    (``.mha``/``.mhd``/``.nrrd``) or a folder / stack of label images; refused unless of ``shape``."""
+    from inrjax.data.plus import read_sequence
+
+    p = Path(path)
+    masks = read_sequence(p).frames if p.name.lower().endswith((".mha", ".mhd", ".nrrd")) else read_stack(p)
+    if masks.shape != tuple(shape):
+        raise SweepError(f"{p}: masks of shape {list(masks.shape)} (N, H, W) for frames of {list(shape)}")
+    return (masks > 0).astype(np.int32)

@@ -20,7 +20,7 @@ from inrjax.types import ProbeGeometry, Sweep, SweepError
 FORMAT = "inrjax.sweep"
 VERSION = 1
 _ARRAYS = ("frames", "labels", "W_T_I", "P_T_I", "timestamps", "valid")
-_OPTIONAL = ("trajectory", "force", "button")
+_OPTIONAL = ("trajectory", "force", "button", "pixel_mask")
 
 
 def save_sweep(sweep: Sweep, path: str | os.PathLike) -> Path:

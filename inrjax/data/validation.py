@@ -140,3 +140,10 @@ def validate_sweep(sweep: Sweep, *, require_labels: bool = True) -> None:
         if arr.shape != want:
             raise SweepError(f"{name}: expected shape {list(want)}, got {list(arr.shape)}")
         check_finite(name, arr)
+    if sweep.pixel_mask is not None:
+        mask = np.asarray(sweep.pixel_mask)
+        if mask.shape != frames.shape[1:] or mask.dtype != bool:
+            raise SweepError(f"pixel_mask: expected bool {list(frames.shape[1:])} (the frames' H, W), got "
+                             f"{mask.dtype} {list(mask.shape)}")
+        if not mask.any():
+            raise SweepError("pixel_mask: no pixel carries data (the fan or clip rectangle is empty)")

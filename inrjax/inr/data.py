@@ -117,7 +117,7 @@ def make_fit_data(
     semantic_weight = np.ones(n, np.float32) if semantic_weight is None else np.asarray(semantic_weight, np.float32)
     if semantic_weight.shape != (n,):
         raise ValueError(f"make_fit_data: semantic_weight shape {semantic_weight.shape}, expected ({n},)")
-    pixel_mask = calibration.fan_mask(sweep.geometry) if pixel_mask is None else np.asarray(pixel_mask, bool)
+    pixel_mask = calibration.data_mask(sweep) if pixel_mask is None else np.asarray(pixel_mask, bool)
     h, w = sweep.image_shape
     if pixel_mask.shape != (h, w):
         raise ValueError(f"make_fit_data: pixel_mask shape {pixel_mask.shape}, expected {(h, w)}")

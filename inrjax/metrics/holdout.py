@@ -20,7 +20,7 @@ def evaluate_holdout(fit_apply, state, sweep: Sweep, mask: np.ndarray,
     """
     if not mask.any():
         return {}
-    fan = calibration.fan_mask(sweep.geometry)
+    fan = calibration.data_mask(sweep)
     W_T_I = sweep.W_T_I if W_T_I is None else W_T_I
     pts = synthetic.frame_world_points(W_T_I[mask], *sweep.image_shape)[:, fan].reshape(-1, 3)
     p = (pts - np.asarray(state.center_mm)) / np.asarray(state.half_extent_mm)

@@ -1,68 +1,53 @@
-"""NRRD (``.seq.nrrd``) PLUS sequences, parsed by hand."""
+"""NRRD (``.seq.nrrd``) PLUS sequences, read and written with ``pynrrd``.
+
+A PLUS ``.seq.nrrd`` holds the frames as a ``sizes: W H N`` stack (``kinds: domain domain list``)
+and every per-frame field as a NRRD key/value pair ``Seq_FrameNNNN_<Field>:=value``; pynrrd keeps
+those as strings, in the order they were written.
+"""
 
 from __future__ import annotations
 
-import gzip
 import zlib
 from pathlib import Path
 
+import nrrd
 import numpy as np
 
+from inrjax.io.atomic import atomic_path
 from inrjax.types import SweepError
+
+_UINT8 = ("uint8", "unsigned char", "uchar", "uint8_t")
 
 
 def read_nrrd(path: Path) -> tuple[np.ndarray, dict[str, str]]:
-    """Read a PLUS ``.seq.nrrd``.
+    """Read a PLUS ``.seq.nrrd`` -> ``(frames [N, H, W] uint8, fields)``; the fields are the key/value
+    pairs (``Seq_Frame...``, ``UltrasoundImageOrientation``) as strings.
 
-    Hand-parsed: ITK's NRRD reader treats a non-spatial ``list`` axis (PLUS's frame axis)
-    as pixel components or rejects it, and loses the ``key:=value`` per-frame fields' order;
-    the NRRD header is plain text and the payload raw or gzip.
+    Raises:
+      SweepError: not a NRRD file, truncated or corrupt, or not a stack of 8-bit grey frames.
     """
-    raw = path.read_bytes()
-    if not raw.startswith(b"NRRD"):
-        raise SweepError(f"{path}: not a NRRD file (no 'NRRD' magic)")
-    sep = raw.find(b"\n\n")
-    if sep < 0:
-        raise SweepError(f"{path}: NRRD header has no terminating blank line (truncated?)")
-    lines = raw[:sep].decode("latin-1").splitlines()[1:]
-    fields: dict[str, str] = {}
-    for line in lines:
-        if not line or line.startswith("#"):
-            continue
-        if ":=" in line:
-            k, v = line.split(":=", 1)
-        elif ":" in line:
-            k, v = line.split(":", 1)
-        else:
-            raise SweepError(f"{path}: malformed NRRD header line {line[:80]!r}")
-        fields[k.strip()] = v.strip()
-    payload = raw[sep + 2 :]
     try:
-        sizes = [int(v) for v in fields["sizes"].split()]
-    except (KeyError, ValueError) as e:
-        raise SweepError(f"{path}: missing or bad NRRD 'sizes' field") from e
-    ntype = fields.get("type", "unsigned char")
-    if ntype not in ("unsigned char", "uchar", "uint8", "uint8_t"):
-        raise SweepError(f"{path}: NRRD type {ntype!r} unsupported (expected unsigned char)")
-    enc = fields.get("encoding", "raw")
-    try:
-        if enc in ("gzip", "gz"):
-            data = gzip.decompress(payload)
-        elif enc == "raw":
-            data = payload
-        else:
-            raise SweepError(f"{path}: NRRD encoding {enc!r} unsupported (raw or gzip)")
-    except (OSError, EOFError, zlib.error) as e:
-        raise SweepError(f"{path}: corrupt or truncated gzip pixel data ({e})") from e
-    want = int(np.prod(sizes))
-    if len(data) < want:
-        raise SweepError(f"{path}: truncated: pixel data is {len(data)} bytes, sizes need {want}")
-    arr = np.frombuffer(data[:want], np.uint8).reshape(sizes[::-1])
-    if arr.ndim == 2:
-        arr = arr[None]
-    if fields.get("kinds", "").split()[:1] == ["RGB-color"] or arr.ndim != 3:
-        raise SweepError(f"{path}: expected a stack of 2D grey frames, got sizes {sizes}")
-    meta = dict(fields)
-    if "UltrasoundImageOrientation" not in meta:
-        meta["UltrasoundImageOrientation"] = "MF"
-    return np.ascontiguousarray(arr), meta
+        data, header = nrrd.read(str(path), index_order="C")
+    except (nrrd.NRRDError, OSError, EOFError, ValueError, zlib.error) as e:
+        raise SweepError(f"{path}: not a readable NRRD sequence (truncated or corrupt: {e})") from e
+    if header.get("type") not in _UINT8:
+        raise SweepError(f"{path}: NRRD type {header.get('type')!r} unsupported (PLUS B-mode sequences are uint8)")
+    if data.ndim == 2:
+        data = data[None]
+    kinds = list(header.get("kinds") or [])
+    if data.ndim != 3 or "RGB-color" in kinds:
+        raise SweepError(f"{path}: expected a stack of 2D grey frames, got sizes {list(header.get('sizes', []))}")
+    standard = {"type", "dimension", "sizes", "kinds", "encoding", "endian", "space", "space directions",
+                "space origin", "spacings", "space dimension", "content"}
+    fields = {k: str(v) for k, v in header.items() if k not in standard}
+    fields.setdefault("UltrasoundImageOrientation", "MF")
+    return np.ascontiguousarray(data.astype(np.uint8, copy=False)), fields
+
+
+def write_nrrd(path: Path, frames: np.ndarray, fields: dict[str, str], *, compress: bool = True) -> Path:
+    """Write ``frames [N, H, W] uint8`` and the per-frame ``fields`` as a PLUS ``.seq.nrrd``, atomically."""
+    header = {"kinds": ["domain", "domain", "list"], "encoding": "gzip" if compress else "raw",
+              **{k: str(v) for k, v in fields.items()}}
+    with atomic_path(path) as tmp:
+        nrrd.write(str(tmp), np.ascontiguousarray(frames, np.uint8), header, index_order="C")
+    return path

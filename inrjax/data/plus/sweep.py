@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from inrjax.baselines.compounding.image_mask import pixel_mask
+from inrjax.baselines.compounding.options import CompoundingOptions
 from inrjax.data.plus.config import PlusConfig, read_plus_config
 from inrjax.data.plus.sequence import PlusSequence, read_sequence
 from inrjax.data.plus.transforms import require_valid_frames, transform_chain
@@ -30,6 +32,23 @@ def linear_geometry(P_T_I: np.ndarray, image_shape: tuple[int, int]) -> ProbeGeo
     sx = float(np.linalg.norm(P_T_I[:3, 0]))
     sy = float(np.linalg.norm(P_T_I[:3, 1]))
     return ProbeGeometry(kind="linear", width_px=w, height_px=h, depth_mm=sy * (h - 1), width_mm=sx * (w - 1))
+
+
+def config_pixel_mask(config: PlusConfig | None, image_shape: tuple[int, int]) -> np.ndarray | None:
+    """``[H, W]`` bool: the pixels PLUS would paste under ``config``'s ``VolumeReconstruction`` element (its
+    fan: ``FanAngles``, ``FanOrigin``, ``FanRadiusStart``/``Stop``, and its clip rectangle); None without
+    the element. The INR trains on these pixels only, as compounding pastes only them."""
+    if config is None or not config.volume_reconstruction:
+        return None
+    try:
+        opts = CompoundingOptions.from_plus(config.volume_reconstruction, config.hole_filling)
+    except ValueError as e:
+        raise SweepError(f"{config.path}: {e}") from e
+    mask = pixel_mask(image_shape, opts)
+    if not mask.any():
+        raise SweepError(f"{config.path}: the VolumeReconstruction fan and clip rectangle leave no pixel of the "
+                         f"{image_shape[1]}x{image_shape[0]} (WxH) frames")
+    return mask
 
 
 def _is_rigid(T: np.ndarray) -> np.ndarray:
@@ -56,7 +75,8 @@ def sweep_from_sequence(
     rigid, else get ``W_T_I = P_T_I`` (identity probe pose) so the sweep still validates.
     A sequence with no valid frame raises :class:`NoValidFramesError`.
     Labels are zeros: call ``validate(require_labels=False)``. ``geometry`` defaults to
-    :func:`linear_geometry` of ``P_T_I``.
+    :func:`linear_geometry` of ``P_T_I``; ``pixel_mask`` is the config's fan and clip rectangle
+    (:func:`config_pixel_mask`).
     """
     W_T_I, ok = transform_chain(seq, image_frame, reference_frame, config)
     valid = ok & seq.image_ok & np.isfinite(seq.timestamps)
@@ -92,6 +112,7 @@ def sweep_from_sequence(
         timestamps=seq.timestamps.astype(np.float64),
         valid=valid,
         geometry=geom,
+        pixel_mask=config_pixel_mask(config, seq.frames.shape[1:]),
         metadata=meta,
     )
 

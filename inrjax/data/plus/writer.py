@@ -1,4 +1,4 @@
-"""Writing a :class:`~inrjax.types.Sweep` as a PLUS sequence metafile (``.igs.mha``)."""
+"""Writing a :class:`~inrjax.types.Sweep` as a PLUS sequence (``.igs.mha`` / ``.seq.mha`` MetaImage, ``.seq.nrrd``)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from inrjax.data.plus.nrrd import write_nrrd
 from inrjax.data.plus.sweep import frames_to_uint8
 from inrjax.io.atomic import atomic_path
-from inrjax.types import Sweep
+from inrjax.types import Sweep, SweepError
 
 
 def _fmt_matrix(T: np.ndarray) -> str:
@@ -26,7 +27,8 @@ def write_sequence(
     probe_frame: str = "Probe",
     reference_frame: str = "Reference",
 ) -> Path:
-    """Write ``sweep`` as a PLUS sequence metafile (``.igs.mha`` / ``.seq.mha``), atomically.
+    """Write ``sweep`` as a PLUS sequence (``.igs.mha`` / ``.seq.mha`` MetaImage, or ``.seq.nrrd``), atomically;
+    the format follows the file name, and any other suffix is refused before anything is written.
 
     Per frame it writes ``ImageToReferenceTransform`` (``W_T_I``), ``ProbeToReferenceTransform``
     (``W_T_P``) and ``ImageToProbeTransform`` (``P_T_I``), each with a ``...TransformStatus``
@@ -36,14 +38,20 @@ def write_sequence(
     The header is written by hand, not by SimpleITK: PLUS reads fields PLUS itself writes
     (``Kinds = domain domain list``, ``UltrasoundImageOrientation = MFA``,
     ``CompressedDataSize``, ``Seq_FrameNNNN_*`` in frame order before ``ElementDataFile``),
-    which ITK's MetaImage writer does not emit in that form; the format is plain text.
+    which ITK's MetaImage writer does not emit in that form; the format is plain text. A ``.seq.nrrd``
+    carries the same per-frame fields as NRRD key/value pairs (:mod:`.nrrd`, pynrrd).
     """
     path = Path(path)
+    name = path.name.lower()
+    if not name.endswith((".mha", ".mhd", ".nrrd")):
+        raise SweepError(f"{path}: a PLUS sequence is written as .igs.mha, .seq.mha or .seq.nrrd, not "
+                         f"{''.join(path.suffixes) or 'a file without suffix'}")
     data8 = frames_to_uint8(sweep.frames)
     n, h, w = data8.shape
+    fields = frame_fields(sweep, image_frame, probe_frame, reference_frame)
+    if name.endswith(".nrrd"):
+        return write_nrrd(path, data8, {"UltrasoundImageOrientation": "MFA", **fields}, compress=compress)
     payload = zlib.compress(np.ascontiguousarray(data8).tobytes(), 6) if compress else data8.tobytes()
-    P_T_I = np.asarray(sweep.P_T_I, np.float64)
-    W_T_P = np.asarray(sweep.W_T_I, np.float64) @ np.linalg.inv(P_T_I)
     lines = [
         "ObjectType = Image",
         "NDims = 3",
@@ -66,8 +74,22 @@ def write_sequence(
         "UltrasoundImageOrientation = MFA",
         "UltrasoundImageType = BRIGHTNESS",
     ]
+    lines += [f"{k} = {v}" for k, v in fields.items()]
+    lines.append("ElementDataFile = LOCAL")
+    blob = ("\n".join(lines) + "\n").encode("ascii") + payload
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(blob)
+    return path
+
+
+def frame_fields(sweep: Sweep, image_frame: str, probe_frame: str, reference_frame: str) -> dict[str, str]:
+    """The per-frame fields ``Seq_FrameNNNN_<Field>`` -> text, in PLUS's order: the three transforms of
+    the chain with their status (``valid``), ``Timestamp`` and ``ImageStatus``."""
+    P_T_I = np.asarray(sweep.P_T_I, np.float64)
+    W_T_P = np.asarray(sweep.W_T_I, np.float64) @ np.linalg.inv(P_T_I)
     valid = np.asarray(sweep.valid, bool)
-    for i in range(n):
+    fields: dict[str, str] = {}
+    for i in range(sweep.num_frames):
         p = f"Seq_Frame{i:04d}_"
         st = "OK" if valid[i] else "INVALID"
         for name, T, s in (
@@ -75,12 +97,8 @@ def write_sequence(
             (f"{probe_frame}To{reference_frame}", W_T_P[i], st),
             (f"{image_frame}To{probe_frame}", P_T_I, "OK"),
         ):
-            lines.append(f"{p}{name}Transform = {_fmt_matrix(T)}")
-            lines.append(f"{p}{name}TransformStatus = {s}")
-        lines.append(f"{p}Timestamp = {float(sweep.timestamps[i])!r}")
-        lines.append(f"{p}ImageStatus = OK")
-    lines.append("ElementDataFile = LOCAL")
-    blob = ("\n".join(lines) + "\n").encode("ascii") + payload
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(blob)
-    return path
+            fields[f"{p}{name}Transform"] = _fmt_matrix(T)
+            fields[f"{p}{name}TransformStatus"] = s
+        fields[f"{p}Timestamp"] = repr(float(sweep.timestamps[i]))
+        fields[f"{p}ImageStatus"] = "OK"
+    return fields
