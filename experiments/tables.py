@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 
 from experiments.correct_tables import correct_findings, correct_world_table, pose_table
+from experiments.real_tables import real_recordings_table
 from experiments.motion_tables import motion_findings, motion_vs_gating_table
 from experiments.results import Run, find_runs, table1_order
 from experiments.table_format import COLUMNS, METHOD_NAMES, METHODS, SCAN_NAMES, fmt, markdown
@@ -227,7 +228,7 @@ def put_in_page(page: Path, name: str, body: str, title: str | None = None) -> N
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("kind", choices=("table1", "ablation", "no_compensation", "motion_vs_gating", "selection",
-                                     "ablate_world", "table1_meshing", "correct_world"))
+                                     "ablate_world", "table1_meshing", "correct_world", "real_recordings"))
     ap.add_argument("runs", nargs="+", help="run or multirun directories")
     ap.add_argument("--no-comp", nargs="*", default=[], help="table1: no_compensation run dirs (ASSD finding)")
     ap.add_argument("--table1", nargs="*", default=[], help="no_compensation: the table1 run dirs to compare")
@@ -268,6 +269,9 @@ def main(argv: list[str] | None = None) -> int:
         body = (f"{correct_world_table(runs)}\n\nPose error against the simulator's truth (training frames; "
                 f"frame-to-frame: the sweep's common error removed):\n\n{pose_table(runs)}\n\nFindings "
                 f"(issue 35 targets):\n\n{findings_markdown(correct_findings(runs))}")
+    elif a.kind == "real_recordings":
+        body = (f"{real_recordings_table(runs)}\n\nHeld-out frames: every 4th; both methods scored on the pixels "
+                "compounding covers (PSNR peak 1, SSIM 7x7); the INR's as seed mean ± sd.")
     elif a.kind == "table1_meshing":
         sets = {"as the paper (INR paper chain, compounding marching cubes)": runs}
         if a.both_paper:

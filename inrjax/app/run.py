@@ -17,7 +17,7 @@ from inrjax.app.config import Config, as_dict
 from inrjax.app.fit import build_fit, checkpoint_store, fingerprint, fit_seeds
 from inrjax.baselines.labels import compounded_probability
 from inrjax.breathing.selection import breathing_state, holdout_mask, quality_check, select_training_frames
-from inrjax.data import calibration
+from inrjax.data import calibration, temporal
 from inrjax.data.source import load_data
 from inrjax.data.sweeps import save_sweep
 from inrjax.inr.data import FitData, bounding_box_mm, make_fit_data
@@ -30,6 +30,7 @@ from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
 from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
+from inrjax.metrics.holdout_images import holdout_image_scores
 from inrjax.metrics.pose_error import refined_pose_errors
 from inrjax.metrics.scoring import score_methods
 from inrjax.metrics.seeds import seed_summary
@@ -90,6 +91,7 @@ class Prepared:
     motion: MotionConfig | None
     motion_start: dict[str, Any]
     data: FitData
+    data_info: dict[str, Any] = dataclasses.field(default_factory=dict)
 
 
 def prepare(cfg: Config, out_dir: str | Path) -> Prepared:
@@ -113,8 +115,11 @@ def prepare(cfg: Config, out_dir: str | Path) -> Prepared:
     motion, motion_start = (None, {}) if breath is None else starting_motion(
         cfg.motion, train_sweep, breath, train_mask, truth.motion_w)
     data = make_fit_data(train_sweep, train_mask=train_mask, semantic_weight=semantic_weight, breath_mm=breath)
+    data_info = {"time_offset_applied_s": cfg.data.time_offset_s} if cfg.data.time_offset_s else {}
+    if cfg.data.estimate_time_offset:  # the residual offset of the sweep as loaded (after time_offset_s)
+        data_info.update(temporal.estimate_time_offset(sweep, calibration.data_mask(sweep)))
     return Prepared(cfg, out, t_start, sweep, truth, held, train_mask, labels, semantic_weight, qc_info, breath,
-                    motion, motion_start, data)
+                    motion, motion_start, data, data_info)
 
 
 def run(cfg: Config, out_dir: str | Path) -> dict[str, Any]:
@@ -155,6 +160,7 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
         "frames": sweep.num_frames, "train_frames": int(train_mask.sum()), "fit_seconds": fit_seconds,
         "final_loss": history[-1]["loss"] if history else None,
         "samples_per_s": float(np.median([h["samples_per_s"] for h in history[1:]] or [0.0])), **p.qc_info,
+        **p.data_info,
     }
     if store is not None and store.restored_step:  # fit_seconds then leaves out the chunks before
         metrics.update(resumed_from=str(store.directory), resumed_after_chunk=store.restored_step)
@@ -206,11 +212,17 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
         writers.write_volumes(out, grid, **volumes, compounding_label_prob=compounded)
     if cfg.sampling.write_npz:
         writers.write_fields(out / "fields.npz", grid, fgs, compounded, covered)
-    scores, meshes = score_methods(cfg.mesh, cfg.metrics, grid, fgs, compounded, truth_mesh, truth_diameter,
-                                   compounding_mesh_method=cfg.baseline.mesh_method)
-    for stem, mesh in meshes.items():
-        writers.write_mesh(out / stem, mesh)
-    metrics.update(scores)
+    if labels[train_mask].any():  # a mesh from the labels whenever masks exist
+        scores, meshes = score_methods(cfg.mesh, cfg.metrics, grid, fgs, compounded, truth_mesh, truth_diameter,
+                                       compounding_mesh_method=cfg.baseline.mesh_method)
+        for stem, mesh in meshes.items():
+            writers.write_mesh(out / stem, mesh)
+        metrics.update(scores)
+    else:
+        metrics["mesh_skipped"] = "the sweep has no masks (labels all background): no surface to mesh"
+    if cfg.baseline.enabled:  # held-out frames as images: the INR against compounding resliced, same pixels
+        for method, values in holdout_image_scores(fit.apply, states, sweep, train_mask, p.held, poses).items():
+            metrics.setdefault("methods", {}).setdefault(method, {}).update(values)
 
     # Figures and the record.
     if sweep.trajectory is not None:

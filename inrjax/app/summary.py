@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "assd_mm", "hd95_mm", "dice",
-                "max_diameter_mm", "diameter_error_mm", "ellipse_diameter_error_mm", "watertight")
+                "max_diameter_mm", "diameter_error_mm", "ellipse_diameter_error_mm", "watertight",
+                "holdout_psnr_db", "holdout_ssim")
 
 
 COHORT_KEYS = ("laplacian_mean_mm", "assd_mm", "hd95_mm", "dice", "diameter_error_mm")

@@ -27,11 +27,12 @@ def evaluate_holdout(fit_apply, state, sweep: Sweep, mask: np.ndarray,
     ip, logits = evaluate_points(fit_apply, state.kept_params, p)
     target = sweep.frames[mask][:, fan].reshape(-1)
     mse = float(np.mean((ip - target) ** 2))
-    lab = sweep.labels[mask][:, fan].reshape(-1) > 0
-    pred = logits.argmax(-1) > 0
-    dice = 2 * float((pred & lab).sum()) / max(float(pred.sum() + lab.sum()), 1.0)
-    return {"holdout_psnr_db": 10 * np.log10(1.0 / max(mse, 1e-12)), "holdout_dice": dice,
-            "holdout_frames": int(mask.sum())}
+    out = {"holdout_psnr_db": 10 * np.log10(1.0 / max(mse, 1e-12)), "holdout_frames": int(mask.sum())}
+    if sweep.labels.any():  # a recording without masks has no Dice to score
+        lab = sweep.labels[mask][:, fan].reshape(-1) > 0
+        pred = logits.argmax(-1) > 0
+        out["holdout_dice"] = 2 * float((pred & lab).sum()) / max(float(pred.sum() + lab.sum()), 1.0)
+    return out
 
 
 def equivalent_radius_mm(fg_prob: np.ndarray, spacing_mm, axis: int = 1, level: float = 0.5,

@@ -19,6 +19,10 @@ from inrjax.types import Sweep
 
 # A resliced pixel counts as covered where at least this (trilinear) fraction of its neighbourhood was pasted.
 MIN_COVERAGE = 0.5
+# The compounding grid's largest side, voxels (a 0.1 mm pixel over a 70 mm sweep would ask for 700).
+MAX_VOXELS_PER_AXIS = 320
+# Hole filling reaches a voxel where the Gaussian weight of known voxels around it is at least this.
+MIN_FILL_WEIGHT = 0.02
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,14 +42,20 @@ def _mask_world_points(W_T_I: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.einsum("kij,pj->kpi", np.asarray(W_T_I, np.float64), uv1)[..., :3]
 
 
-def compound_intensity(sweep: Sweep, use: np.ndarray, mask: np.ndarray, spacing_mm: float) -> CompoundedIntensity:
+def compound_intensity(sweep: Sweep, use: np.ndarray, mask: np.ndarray, spacing_mm: float,
+                       fill_sigma_mm: float = 0.0, max_voxels_per_axis: int = MAX_VOXELS_PER_AXIS) -> CompoundedIntensity:
     """Compound the frames ``use [N]`` of ``sweep`` (their pixels of ``mask [H, W]``) onto a grid of
-    ``spacing_mm`` covering them. Masked-out pixels carry no weight: the mask is compounded beside the
-    masked frames and divides them (a normalised mean)."""
+    ``spacing_mm`` covering them, coarsened where it would exceed ``max_voxels_per_axis``. Masked-out pixels
+    carry no weight: the mask is compounded beside the masked frames and divides them (a normalised mean).
+
+    ``fill_sigma_mm > 0`` fills the voxels between frames as PLUS's ``GAUSSIAN`` hole filling does (the
+    Gaussian-weighted mean of the known voxels around), by a separable normalised convolution (scipy):
+    PLUS's kernel loop (:mod:`.hole_filling`) is too slow for kernels a few mm wide on a fine grid."""
     rows, cols = np.nonzero(mask.any(1))[0], np.nonzero(mask.any(0))[0]
     box = np.zeros_like(mask)
     box[np.ix_(rows[[0, -1]], cols[[0, -1]])] = True  # the corners of the mask's bounding rectangle
     pts = _mask_world_points(sweep.W_T_I[use], box).reshape(-1, 3)
+    spacing_mm = max(spacing_mm, float((pts.max(0) - pts.min(0)).max()) / (max_voxels_per_axis - 3))
     grid = Grid.covering(pts.min(0) - spacing_mm, pts.max(0) + spacing_mm, spacing_mm)
     opts = CompoundingOptions(output_spacing=(spacing_mm,) * 3, interpolation="LINEAR", compounding="MEAN",
                               fixed_point=False)
@@ -54,6 +64,13 @@ def compound_intensity(sweep: Sweep, use: np.ndarray, mask: np.ndarray, spacing_
     weight = compound(np.broadcast_to(m, sweep.frames.shape), sweep.W_T_I, use, opts, grid).volume
     known = weight > 1e-6
     volume = np.where(known, vals / np.maximum(weight, 1e-6), 0.0)
+    if fill_sigma_mm > 0:
+        sigma = fill_sigma_mm / spacing_mm
+        num = ndimage.gaussian_filter(volume * known, sigma, mode="constant")
+        den = ndimage.gaussian_filter(known.astype(np.float64), sigma, mode="constant")
+        reach = den > MIN_FILL_WEIGHT
+        volume = np.where(known, volume, np.where(reach, num / np.maximum(den, 1e-12), 0.0))
+        known = known | reach
     return CompoundedIntensity(grid.xyz_from_zyx(volume.astype(np.float32)),
                                grid.xyz_from_zyx(known.astype(np.float32)), grid)
 

@@ -1,0 +1,17 @@
+# @package _global_
+# Real recordings without ground truth (issue 36): PLUS's SpinePhantom recording and the Ultra-NeRF synthetic
+# sweep l2, each reconstructed by the INR and by compounding and scored on its held-out frames (every 4th):
+# PSNR and SSIM of each method's prediction of the frame, on the pixels compounding covers.
+#
+#   python -m inrjax -m experiment=real_recordings
+#   python -m experiments.tables real_recordings multirun/real_recordings/<date>/<time>
+#
+# No breathing filter (neither recording has a breathing trace); three fit seeds a job (vmapped).
+defaults:
+  - override /breathing: none
+experiment: real_recordings
+seeds: 3
+hydra:
+  sweeper:
+    params:
+      data: plus_spine,ultranerf
