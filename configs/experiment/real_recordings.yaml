@@ -6,7 +6,8 @@
 #   python -m inrjax -m experiment=real_recordings
 #   python -m experiments.tables real_recordings multirun/real_recordings/<date>/<time>
 #
-# No breathing filter (neither recording has a breathing trace); three fit seeds a job (vmapped).
+# No breathing filter (neither recording has a breathing trace); three fit seeds a job (vmapped); the `fast`
+# preset at its 1000 steps and at 10x that (both far below the paper's 1000 epochs, which need a GPU).
 defaults:
   - override /breathing: none
 experiment: real_recordings
@@ -15,3 +16,4 @@ hydra:
   sweeper:
     params:
       data: plus_spine,ultranerf
+      train.steps: 1000,10000
