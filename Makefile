@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-slow bench clean
+.PHONY: run test test-slow test-browser bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,12 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	JAX_PLATFORMS=cpu $(PY) -m pytest -m slow $(PYTEST_ARGS)
+
+# The report in a real browser: Debian's Chromium (apt, as root) and Playwright's Python API.
+test-browser: $(STAMP)
+	command -v chromium >/dev/null || (apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium)
+	$(PY) -m pip install -q -e '.[browser]'
+	JAX_PLATFORMS=cpu $(PY) -m pytest -m slow tests/test_report_browser.py $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) bench/fit_throughput.py

@@ -5,35 +5,15 @@ from __future__ import annotations
 
 from typing import Any, Iterable
 
+from inrjax.app.summary import TABLE_COLUMNS as COLUMNS  # shared with the HTML report
+from inrjax.app.summary import cell as fmt
+
+__all__ = ["COLUMNS", "METHODS", "METHOD_NAMES", "SCAN_NAMES", "fmt", "markdown", "number"]
+
 METHODS = ("compounding", "inr", "inr_ensemble")
 METHOD_NAMES = {"compounding": "no INR (compounding)", "inr": "with INR",
                 "inr_ensemble": "with INR, seed ensemble (mean probability of the seeds)"}
 SCAN_NAMES = {"breath_hold": "breath-hold button", "free": "free breathing"}
-# (metrics.json key, column title, format)
-COLUMNS = (
-    ("laplacian_mean_mm", "roughness mean (mm)", "{:.3f}"),
-    ("laplacian_median_mm", "roughness median (mm)", "{:.3f}"),
-    ("assd_mm", "ASSD (mm)", "{:.2f}"),
-    ("hd95_mm", "HD95 (mm)", "{:.2f}"),
-    ("dice", "Dice", "{:.3f}"),
-    ("volume_change", "volume change", "{:+.1%}"),
-    ("max_diameter_mm", "max diameter (mm)", "{:.1f}"),
-    ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
-    # the same maximum read from each section's moment ellipse: no extreme value of surface noise
-    ("ellipse_diameter_error_mm", "diameter error, moment ellipse (mm)", "{:+.2f}"),
-)
-
-
-def fmt(method: dict[str, Any], key: str, spec: str) -> str:
-    """One cell: the value (seed mean) and, when several seeds ran, ``± std``."""
-    v = method.get(key)
-    if not isinstance(v, (int, float)) or isinstance(v, bool):
-        return "-"
-    out = spec.format(v)
-    std = method.get(f"{key}_std")
-    if isinstance(std, (int, float)) and std > 0:
-        out += " ± " + spec.replace("+", "").format(std)
-    return out
 
 
 def markdown(header: list[str], rows: Iterable[list[str]]) -> str:

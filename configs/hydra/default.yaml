@@ -6,3 +6,7 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+# At the end of a multirun, its comparison page (<sweep dir>/report.html); every job writes its own.
+callbacks:
+  report:
+    _target_: inrjax.app.report_callback.MultirunReport

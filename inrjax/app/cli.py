@@ -23,6 +23,7 @@ from inrjax.app.summary import cohort_table, summary_table
 from inrjax.inr.loop import NonFiniteLossError
 from inrjax.io.checkpoints import CheckpointMismatchError
 from inrjax.io.compile_cache import enable_compilation_cache
+from inrjax.report import write_report
 from inrjax.settings import SettingError
 from inrjax.types import SweepError
 
@@ -51,6 +52,7 @@ def _main(cfg: DictConfig) -> float | None:
             cfgs = cohort.single_configs(typed, names, _volunteer_config)
             per = cohort.run_cohort(cfgs, names, out_dir)
             print(f"\ninrjax cohort '{typed.experiment}' -> {out_dir}\n{cohort_table(per)}")
+            print(f"report: {write_report(out_dir)}")
             return None
         metrics = run_lib.run(typed, out_dir)
     except (SettingError, SweepError, run_lib.RunRefusedError, CheckpointMismatchError) as e:
@@ -58,6 +60,7 @@ def _main(cfg: DictConfig) -> float | None:
     except (NonFiniteLossError, run_lib.LabelCollapsedError) as e:
         _fail(3, e)
     print(f"\ninrjax run '{typed.experiment}' -> {out_dir}\n{summary_table(metrics)}")
+    print(f"report: {Path(out_dir) / 'report.html'}")
     log.info("outputs in %s", out_dir)
     return metrics.get("radius_error_mm")
 

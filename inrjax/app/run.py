@@ -7,6 +7,7 @@ resolved before it starts and written once; what the run estimates goes to ``met
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,7 @@ from inrjax.io import figures, writers
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
+from inrjax.report import write_run_report
 from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
 from inrjax.metrics.holdout_images import holdout_image_scores
 from inrjax.metrics.pose_error import refined_pose_errors
@@ -39,6 +41,9 @@ from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.fields import sample_seeds
 from inrjax.sampling.grid import Grid
 from inrjax.types import Sweep, Truth
+
+
+log = logging.getLogger(__name__)
 
 
 class RunRefusedError(RuntimeError):
@@ -211,7 +216,7 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
         compounded = compounded_probability(cfg.baseline, sweep.replace(W_T_I=ref_W_T_I), labels, train_mask, grid)
         writers.write_volumes(out, grid, **volumes, compounding_label_prob=compounded)
     if cfg.sampling.write_npz:
-        writers.write_fields(out / "fields.npz", grid, fgs, compounded, covered)
+        writers.write_fields(out / "fields.npz", grid, fgs, compounded, covered, intensity, truth_prob)
     if labels[train_mask].any():  # a mesh from the labels whenever masks exist
         scores, meshes = score_methods(cfg.mesh, cfg.metrics, grid, fgs, compounded, truth_mesh, truth_diameter,
                                        compounding_mesh_method=cfg.baseline.mesh_method)
@@ -236,4 +241,6 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
     metrics["total_seconds"] = time.perf_counter() - p.t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
+    report = write_run_report(out)
+    log.info("report: %s", report)
     return metrics

@@ -9,6 +9,22 @@ SUMMARY_KEYS = ("laplacian_mean_mm", "laplacian_median_mm", "volume_change", "as
                 "holdout_psnr_db", "holdout_ssim")
 
 
+# The columns of every experiments table and of the multirun report: (metrics.json key, column title, format)
+TABLE_COLUMNS = (
+    ("laplacian_mean_mm", "roughness mean (mm)", "{:.3f}"),
+    ("laplacian_median_mm", "roughness median (mm)", "{:.3f}"),
+    ("assd_mm", "ASSD (mm)", "{:.2f}"),
+    ("hd95_mm", "HD95 (mm)", "{:.2f}"),
+    ("dice", "Dice", "{:.3f}"),
+    ("volume_change", "volume change", "{:+.1%}"),
+    ("max_diameter_mm", "max diameter (mm)", "{:.1f}"),
+    ("diameter_error_mm", "diameter error (mm)", "{:+.2f}"),
+    # the same maximum read from each section's moment ellipse: no extreme value of surface noise
+    ("ellipse_diameter_error_mm", "diameter error, moment ellipse (mm)", "{:+.2f}"),
+)
+
+
+
 COHORT_KEYS = ("laplacian_mean_mm", "assd_mm", "hd95_mm", "dice", "diameter_error_mm")
 
 
@@ -47,3 +63,15 @@ def cohort_table(metrics: dict[str, dict[str, Any]]) -> str:
         vals = [name, fmt(run.get("train_frames"))] + [fmt(methods.get(m, {}).get(k)) for m, k in cells]
         rows.append("| " + " | ".join(vals) + " |")
     return "\n".join(rows) + "\n"
+
+
+def cell(method: dict[str, Any], key: str, spec: str) -> str:
+    """One cell: the value (seed mean) and, when several seeds ran, ``± std``."""
+    v = method.get(key)
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return "-"
+    out = spec.format(v)
+    std = method.get(f"{key}_std")
+    if isinstance(std, (int, float)) and std > 0:
+        out += " ± " + spec.replace("+", "").format(std)
+    return out

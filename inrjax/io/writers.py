@@ -29,13 +29,15 @@ def write_volumes(out: Path, grid: Grid, nifti: bool, mha: bool, **arrays: np.nd
 
 
 def write_fields(path: Path, grid: Grid, inr_probs: list[np.ndarray], compounded: np.ndarray | None,
-                 covered: np.ndarray) -> None:
+                 covered: np.ndarray, intensity: np.ndarray | None = None, truth: np.ndarray | None = None) -> None:
     """``fields.npz``: the grid, each seed's INR label probability ``[S, X, Y, Z]``, compounding's
-    ``[X, Y, Z]``, the coverage mask (to re-mesh and re-score without fitting again)."""
+    ``[X, Y, Z]``, the coverage mask (to re-mesh and re-score without fitting again), and for the report
+    seed 0's ``intensity`` and the ``truth`` probability ``[X, Y, Z]`` where known."""
     arrays = {"origin_mm": np.asarray(grid.origin_mm), "spacing_mm": np.asarray(grid.spacing_mm),
               "inr": np.stack(inr_probs).astype(np.float32), "coverage": covered.astype(bool)}
-    if compounded is not None:
-        arrays["compounding"] = compounded.astype(np.float32)
+    for name, vol in (("compounding", compounded), ("intensity", intensity), ("truth", truth)):
+        if vol is not None:
+            arrays[name] = np.asarray(vol, np.float32)
     write_npz(path, **arrays)
 
 
