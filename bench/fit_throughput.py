@@ -52,13 +52,15 @@ def setup(precision: str, model: ModelConfig) -> tuple[str, ModelConfig]:
     return precision, model
 
 
-def throughput(model: ModelConfig, sweep, data, kind: str, batch: int, chunk: int, repeats: int) -> dict:
+def throughput(model: ModelConfig, sweep, data, kind: str, batch: int, chunk: int, repeats: int,
+               micro: int = 1) -> dict:
     n, (h, w) = sweep.num_frames, sweep.image_shape
     if kind == "pixels":
-        train = TrainConfig(batch="pixels", batch_size=batch, steps=chunk * (repeats + 1), steps_per_chunk=chunk)
+        train = TrainConfig(batch="pixels", batch_size=batch, steps=chunk * (repeats + 1), steps_per_chunk=chunk,
+                            micro_batches=micro)
         fit = make_fit(model, train, n, (h, w))
     else:  # one epoch per chunk
-        train = TrainConfig(batch="slice", epochs=repeats + 1, steps_per_chunk=n)
+        train = TrainConfig(batch="slice", epochs=repeats + 1, steps_per_chunk=n, micro_batches=micro)
         fit = make_fit(model, train, n, (h, w), pixels_per_slice=int(data.num_pixels) if kind == "slicefan" else None)
     hyper = Hyper.from_config(train)
     state = jax.jit(fit.init)(jax.random.PRNGKey(0), data, hyper)
@@ -67,12 +69,12 @@ def throughput(model: ModelConfig, sweep, data, kind: str, batch: int, chunk: in
     dt = float(np.median(times))
     steps = fit.steps_per_chunk
     samples = steps * fit.samples_per_step
-    return {"kind": kind, "batch": fit.samples_per_step, "steps_per_chunk": steps, "first_chunk_s": first,
+    return {"kind": kind, "batch": fit.samples_per_step, "micro_batches": micro, "steps_per_chunk": steps, "first_chunk_s": first,
             "median_chunk_s": dt, "spread": float((max(times) - min(times)) / dt), "step_ms": 1e3 * dt / steps,
             "samples_per_s": samples / dt, "final_loss": float(m["loss"])}
 
 
-def accuracy(model: ModelConfig, args) -> dict:
+def accuracy(model: ModelConfig, args, micro: int = 1) -> dict:
     """Held-out Dice / PSNR after ``acc_steps`` pixel-batch steps (cosine 1e-3 -> 1e-4)."""
     from inrjax.inr.data import make_fit_data
     from inrjax.inr.loop import run_fit
@@ -83,7 +85,7 @@ def accuracy(model: ModelConfig, args) -> dict:
     data = make_fit_data(sweep, train_mask=train_mask)
     chunk = min(args.acc_steps, 500)
     train = TrainConfig(batch="pixels", batch_size=args.acc_batch, steps=args.acc_steps, steps_per_chunk=chunk,
-                        lr=args.acc_lr, lr_final_factor=0.1)
+                        lr=args.acc_lr, lr_final_factor=0.1, micro_batches=micro)
     fit = make_fit(model, train, sweep.num_frames, sweep.image_shape)
     t0 = time.perf_counter()
     state, hist = run_fit(fit, data, jax.random.PRNGKey(0), Hyper.from_config(train), progress=False)
@@ -99,6 +101,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=32, help="frames of the throughput sweep")
     ap.add_argument("--batches", default="16384,4096", help="pixel batch sizes besides the slice batches")
     ap.add_argument("--no-slice", action="store_true", help="skip the slice / slicefan batches")
+    ap.add_argument("--kinds", default="slice,slicefan", help="which slice batches to time (slice, slicefan)")
     ap.add_argument("--chunk", type=int, default=50, help="pixel-batch steps per compiled scan")
     ap.add_argument("--repeats", type=int, default=3, help="timed chunks (after one warm-up)")
     ap.add_argument("--depth", type=int, default=6)
@@ -114,6 +117,8 @@ def main() -> None:
     # The 6 x 256 SIREN collapses to the class prior at lr 1e-3 on simulated sweeps (CPU,
     # 2026-12-14); a precision comparison needs a fit that learns.
     ap.add_argument("--acc-lr", type=float, default=1e-4, help="Adam lr of the accuracy fit")
+    ap.add_argument("--micro", default="1", help="train.micro_batches values to time (e.g. 1,2,4,8,16)")
+    ap.add_argument("--acc-micro", default="1", help="train.micro_batches values of the accuracy fit")
     ap.add_argument("--json", help="write all results here")
     args = ap.parse_args()
     precisions = args.precisions.split(",")
@@ -132,14 +137,14 @@ def main() -> None:
     from inrjax.inr.data import make_fit_data
 
     data = make_fit_data(sweep)
-    kinds = ([] if args.no_slice else [("slice", 0), ("slicefan", 0)]) + [
+    kinds = ([] if args.no_slice else [(k, 0) for k in args.kinds.split(",") if k]) + [
         ("pixels", int(b)) for b in args.batches.split(",") if b]
     rows = []
     for p in precisions:
         ckey, model = setup(p, base)
         ceiling = result["ceilings"]["matmul"][ckey]["tflops"]
-        for kind, b in kinds:
-            r = throughput(model, sweep, data, kind, b, args.chunk, args.repeats)
+        for (kind, b), k in ((kb, int(k)) for kb in kinds for k in args.micro.split(",")):
+            r = throughput(model, sweep, data, kind, b, args.chunk, args.repeats, k)
             # slicefan's samples are the in-fan pixels only; its FLOPs are real work all the same
             r.update(precision=p, achieved_tflops=r["samples_per_s"] * flop / 1e12)
             r["frac_of_ceiling"] = r["achieved_tflops"] / ceiling
@@ -147,7 +152,7 @@ def main() -> None:
                 r["paper_fit_s_300x1000"] = 300 * 1000 * r["step_ms"] / 1e3
             rows.append(r)
             common.write_json(args.json, {**result, "throughput": rows})  # partial, in case of a kill
-            print(common.table([r], ["precision", "kind", "batch", "step_ms", "samples_per_s", "achieved_tflops",
+            print(common.table([r], ["precision", "kind", "batch", "micro_batches", "step_ms", "samples_per_s", "achieved_tflops",
                                      "frac_of_ceiling", "first_chunk_s", "spread"]), flush=True)
     result["throughput"] = rows
 
@@ -155,8 +160,11 @@ def main() -> None:
     if args.acc_steps > 0:
         for p in precisions:
             _, model = setup(p, base)
-            acc[p] = accuracy(model, args)
-            print("accuracy", p, {k: round(v, 4) for k, v in acc[p].items() if isinstance(v, float)}, flush=True)
+            for k in (int(k) for k in args.acc_micro.split(",")):
+                name = p if k == 1 else f"{p} micro {k}"
+                acc[name] = accuracy(model, args, k)
+                print("accuracy", name, {a: round(v, 4) for a, v in acc[name].items() if isinstance(v, float)},
+                      flush=True)
         ref = acc.get("float32")
         for p, a in acc.items():
             if ref is not None:
@@ -167,7 +175,7 @@ def main() -> None:
     jax.config.update("jax_default_matmul_precision", None)
 
     print("\n== fit throughput:", result["model"], "on", result["device_kind"] or result["device"])
-    print(common.table(rows, ["precision", "kind", "batch", "step_ms", "samples_per_s", "achieved_tflops",
+    print(common.table(rows, ["precision", "kind", "batch", "micro_batches", "step_ms", "samples_per_s", "achieved_tflops",
                               "frac_of_ceiling", "paper_fit_s_300x1000"]))
     if acc:
         print(common.table([{"precision": p, **a} for p, a in acc.items()],

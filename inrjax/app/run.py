@@ -241,6 +241,8 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
     metrics["total_seconds"] = time.perf_counter() - p.t_start
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
-    report = write_run_report(out)
-    log.info("report: %s", report)
+    try:
+        log.info("report: %s", write_run_report(out))
+    except ImportError as e:  # plotly absent (the GPU machine): the run's files stand, rebuild it elsewhere
+        log.warning("report.html not written (%s): python -m inrjax.report %s", e, out)
     return metrics

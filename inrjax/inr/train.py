@@ -29,7 +29,8 @@ from inrjax.inr import keep
 from inrjax.inr import motion as motion_lib
 from inrjax.inr.batching import Batch, Batching
 from inrjax.inr.data import FitData
-from inrjax.inr.losses import masked_loss
+from inrjax.inr import micro_batch
+from inrjax.inr.losses import masked_loss, point_losses
 from inrjax.inr.motion_fit import MotionFit, TruthMap
 from inrjax.inr.pose_refine import PoseRefineConfig
 from inrjax.inr.siren import ModelConfig, make_field
@@ -68,6 +69,9 @@ class TrainConfig:
         ``"last"`` (the final step's, the paper), ``"best"`` (the end of the epoch with the lowest
         mean training loss; pixel batches: the chunk's) or ``"ema"`` (a moving average).
       ema_decay: ``keep="ema"``'s decay per step (0.999: a time constant of 1000 steps).
+      micro_batches: compute each step's gradient as the sum over this many micro-batches of its
+        points (:mod:`inrjax.inr.micro_batch`: the same loss to float rounding, one optimiser step;
+        smaller activations, for the GPU's L2 cache). 1: the whole batch at once.
     """
 
     name: str = "custom"
@@ -85,12 +89,13 @@ class TrainConfig:
     adam_eps: float = 1e-8
     keep: Literal["last", "best", "ema"] = "last"
     ema_decay: float = 0.999
+    micro_batches: int = 1
 
     def __post_init__(self) -> None:
         # Refused when the config is built, before any work: e.g. steps_per_chunk=0 would divide
         # by zero, batch_size=0 or lr=0 would "train" on nothing and exit 0.
         settings.one_of("train.batch", self.batch, ("slice", "pixels"))
-        for key in ("batch_size", "epochs", "steps", "steps_per_chunk", "checkpoint_every"):
+        for key in ("batch_size", "epochs", "steps", "steps_per_chunk", "checkpoint_every", "micro_batches"):
             settings.integer_at_least(f"train.{key}", getattr(self, key), 1)
         settings.positive("train.lr", self.lr)
         settings.positive("train.adam_eps", self.adam_eps)
@@ -255,14 +260,29 @@ def make_fit(model_cfg: ModelConfig, train_cfg: TrainConfig, num_slots: int, ima
         world, sid, it, lt, pw, sw = batch
         pw, joint, field_on = correction.phase(state.step, pw, data, sid)
 
-        def loss_fn(params):
-            unit = normalise(correction.to_canonical(params, data, world, sid), data.center_mm, data.half_extent_mm)
-            weights = correction.frequency_weights(model_cfg.num_freqs, state.step, total_steps)
-            ip, logits = apply(params, unit) if weights is None else apply(params, unit, weights)
-            loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
-            return correction.add_penalties(loss, params, hyper, data), parts
+        weights = correction.frequency_weights(model_cfg.num_freqs, state.step, total_steps)
 
-        (loss, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params)
+        def field(params, world_mm, slice_ids):
+            unit = normalise(correction.to_canonical(params, data, world_mm, slice_ids), data.center_mm,
+                             data.half_extent_mm)
+            return apply(params, unit) if weights is None else apply(params, unit, weights)
+
+        if train_cfg.micro_batches == 1:
+            def loss_fn(params):
+                ip, logits = field(params, world, sid)
+                loss, parts = masked_loss(ip, logits, it, lt, pw, sw, hyper.semantic_lambda)
+                return correction.add_penalties(loss, params, hyper, data), parts
+
+            (loss, parts), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params)
+        else:
+            def point_terms(params, w_, s_, i_, l_):
+                return point_losses(*field(params, w_, s_), i_, l_)
+
+            (loss, parts), grads = micro_batch.value_and_grad(point_terms, state.params, (world, sid, it, lt, pw, sw),
+                                                              train_cfg.micro_batches, hyper.semantic_lambda)
+            penalty, g_pen = jax.value_and_grad(
+                lambda p: correction.add_penalties(jnp.zeros(()), p, hyper, data))(state.params)
+            loss, grads = loss + penalty, jax.tree.map(jnp.add, grads, g_pen)
         opt = make_optimizer(hyper, train_cfg, total_steps)
         updates, opt_state = opt.update(grads, state.opt_state, state.params)
         updates = correction.scale_updates(updates, hyper, joint, field_on)

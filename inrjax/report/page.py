@@ -17,7 +17,6 @@ import yaml
 
 from inrjax.app.summary import SUMMARY_KEYS, TABLE_COLUMNS, cell, fmt
 from inrjax.io.atomic import write_text
-from inrjax.report import figures
 from inrjax.report.run_files import RunFiles, read_run
 
 log = logging.getLogger(__name__)
@@ -78,6 +77,8 @@ def metrics_tables(metrics: dict[str, Any]) -> str:
 
 def run_report_html(run: RunFiles) -> str:
     """The HTML of one run's report (sections for what its files hold, a note of what is missing)."""
+    from inrjax.report import figures  # plotly: imported by the report only (the GPU machine lacks it)
+
     body = []
     if run.missing:
         body.append("<p class='note'>Missing or unreadable in this run folder, so their sections are left out:\n"
