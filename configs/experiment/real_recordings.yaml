@@ -6,6 +6,9 @@
 #   python -m inrjax -m experiment=real_recordings
 #   python -m experiments.tables real_recordings multirun/real_recordings/<date>/<time>
 #
+# Runtime (2 CPU cores, 2026-12-24, 91f2fa8): 17 min of job time for the 4 jobs. Expected (that run): held-out
+# PSNR INR / compounding SpinePhantom 23.0 / 19.7 dB, Ultra-NeRF l2 28.0 / 28.7 dB; SSIM 0.64 / 0.70, 0.54 / 0.58
+# (results/experiments/real_recordings.md).
 # No breathing filter (neither recording has a breathing trace); three fit seeds a job (vmapped); the `fast`
 # preset at its 1000 steps and at 10x that (both far below the paper's 1000 epochs, which need a GPU).
 defaults:

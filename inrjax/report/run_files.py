@@ -83,6 +83,8 @@ def read_run(path: str | Path) -> RunFiles:
     for key, name in MESHES.items():
         f = path / name
         if not f.exists():
+            if (run.metrics or {}).get("mesh_skipped"):
+                continue  # no masks, so no mesh: the metrics table says so
             if key != "truth" or (run.metrics or {}).get("truth_max_diameter_mm") is not None:
                 m.append(f"{name}: missing")
             continue
