@@ -98,12 +98,26 @@ def sweep_axis(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray] |
     return int(np.argmax(np.asarray(fields["inr"].shape[1:]) * fields["spacing_mm"]))
 
 
+def _isolines(vol2d: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[list, list]:
+    """The 0.5 isolines of ``vol2d [len(xs), len(ys)]`` (scikit-image's marching squares) as one polyline,
+    mm, pieces separated by None (plotly's gap)."""
+    from skimage.measure import find_contours
+
+    px, py = [], []
+    for c in find_contours(vol2d, 0.5):
+        px += list(np.round(np.interp(c[:, 0], np.arange(len(xs)), xs), 2)) + [None]
+        py += list(np.round(np.interp(c[:, 1], np.arange(len(ys)), ys), 2)) + [None]
+    return px, py
+
+
 def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray] | None) -> go.Figure:
     """Slices across the sweep through the intensity and the INR's label probability, with the 0.5 contours
-    of the truth, the INR and compounding on both; a slider walks along the sweep."""
+    of the truth, the INR and compounding on both; a slider walks along the sweep. Images are sent as
+    grey levels 0-255 (a byte's precision is all a screen shows) and contours as polylines."""
     axis = sweep_axis(fields, selection)
     inr = np.moveaxis(fields["inr"][0], axis, 0)
     vols = {k: np.moveaxis(fields[k], axis, 0) for k in ("truth", "compounding") if k in fields}
+    vols["inr"] = inr
     intensity = np.moveaxis(fields["intensity"], axis, 0) if "intensity" in fields else None
     sp = np.delete(np.asarray(fields["spacing_mm"], float), axis)
     org = np.delete(np.asarray(fields["origin_mm"], float), axis)
@@ -118,15 +132,16 @@ def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray]
     for i in idx:
         traces = []
         for c, (_, vol) in enumerate(panels, start=1):
-            traces.append((go.Heatmap(z=np.round(vol[i].T, 3), x=xs, y=ys, colorscale="Gray", zmin=0.0, zmax=1.0,
-                                      showscale=False, visible=False), c))
-            for k, v in (("truth", vols.get("truth")), ("inr", inr), ("compounding", vols.get("compounding"))):
-                if v is None or not (v[i].min() < 0.5 < v[i].max()):
+            grey = np.clip(np.rint(vol[i].T * 255), 0, 255).astype(np.uint8)
+            traces.append((go.Heatmap(z=grey, x=np.round(xs, 2), y=np.round(ys, 2), colorscale="Gray", zmin=0,
+                                      zmax=255, showscale=False, visible=False, hoverinfo="skip"), c))
+            for k in ("truth", "inr", "compounding"):
+                if k not in vols:
                     continue
-                traces.append((go.Contour(z=np.round(v[i].T, 3), x=xs, y=ys, contours=dict(start=0.5, end=0.5,
-                               coloring="lines"), colorscale=[[0, COLOURS[k]], [1, COLOURS[k]]],
-                               line=dict(width=2), showscale=False,
-                               name=NAMES[k], showlegend=bool(c == 1 and i == idx[0]), visible=False, hoverinfo="skip"), c))
+                px, py = _isolines(vols[k][i], xs, ys)
+                traces.append((go.Scatter(x=px, y=py, mode="lines", line=dict(color=COLOURS[k], width=2),
+                                          name=NAMES[k], showlegend=bool(c == 1 and i == idx[0]), visible=False,
+                                          hoverinfo="skip"), c))
         per_step.append(len(traces))
         for tr, c in traces:
             fig.add_trace(tr, 1, c)
@@ -134,7 +149,7 @@ def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray]
     starts = np.concatenate([[0], np.cumsum(per_step)])
     steps = []
     for s, i in enumerate(idx):
-        vis = [starts[s] <= t < starts[s + 1] for t in range(total)]
+        vis = [bool(starts[s] <= t < starts[s + 1]) for t in range(total)]
         steps.append(dict(method="restyle", args=[{"visible": vis}],
                           label=f"{org_along(fields, axis) + i * fields['spacing_mm'][axis]:.0f}"))
     mid = len(idx) // 2
