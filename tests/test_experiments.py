@@ -94,10 +94,15 @@ def own_cache(tmp_path_factory):
 # correct_world's first grid point (V1, gating) is ablate_world's; its own test below runs its
 # other modes instead
 COVERED_ELSEWHERE = ("correct_world",)
+# experiments on the reference recordings beside the checkout (../shared/data)
+NEEDS_SHARED_DATA = ("real_recordings",)
+SHARED_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 
 
 @pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS if e not in ("table1", *OWN_SWEEPS, *COVERED_ELSEWHERE)])
 def test_experiment_runs_at_debug_tiny(experiment, table1_dir, tmp_path):
+    if experiment in NEEDS_SHARED_DATA and not SHARED_DATA.is_dir():
+        pytest.skip(f"{experiment} reads the reference recordings, not found at {SHARED_DATA}")
     run_first_grid_point(experiment, table1_dir / "cache", tmp_path)
 
 
