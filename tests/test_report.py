@@ -59,3 +59,14 @@ def test_a_multirun_page_links_every_job(tiny_run, tmp_path):
         assert f"href='{i}/report.html'" in page
         assert (root / str(i) / "report.html").exists()
     assert "2: no metrics.json" in page and page.count("<img class='thumb'") == 2
+
+
+def test_the_multirun_callback_writes_the_comparison_page(tiny_run, tmp_path, capsys):
+    from omegaconf import OmegaConf
+
+    from inrjax.app.report_callback import MultirunReport
+
+    root = tmp_path / "sweep"
+    shutil.copytree(tiny_run, root / "0", ignore=shutil.ignore_patterns("checkpoints"))
+    MultirunReport().on_multirun_end(OmegaConf.create({"hydra": {"sweep": {"dir": str(root)}}}))
+    assert (root / "report.html").exists() and f"report: {root / 'report.html'}" in capsys.readouterr().out
