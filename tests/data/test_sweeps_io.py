@@ -63,3 +63,21 @@ def test_failed_save_keeps_previous(tmp_path, tiny_sweep):
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]  # no temporary left behind
     assert zipfile.is_zipfile(path)
+
+
+def test_pixel_mask_round_trips_and_is_checked(tmp_path):
+    import pytest
+
+    from inrjax.data import synthetic
+    from inrjax.data.sweeps import load_sweep, save_sweep
+    from inrjax.types import SweepError
+
+    sweep, _ = synthetic.tube_sweep(num_frames=6, geometry=synthetic.default_geometry(16, 12))
+    mask = np.zeros((12, 16), bool)
+    mask[2:10, 3:13] = True
+    s2 = load_sweep(save_sweep(sweep.replace(pixel_mask=mask), tmp_path / "m.npz"))
+    np.testing.assert_array_equal(s2.pixel_mask, mask)
+    with pytest.raises(SweepError, match=r"pixel_mask: expected bool \[12, 16\]"):
+        sweep.replace(pixel_mask=mask[:, :15]).validate()
+    with pytest.raises(SweepError, match="pixel_mask: no pixel"):
+        sweep.replace(pixel_mask=np.zeros_like(mask)).validate()
