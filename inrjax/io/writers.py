@@ -43,9 +43,12 @@ def write_fields(path: Path, grid: Grid, inr_probs: list[np.ndarray], compounded
 
 def write_selection(path: Path, sweep: Sweep, train_mask: np.ndarray, held: np.ndarray,
                     semantic_weight: np.ndarray) -> None:
-    """``selection.npz``, which frames trained (for figures): timestamps, trajectory, force, masks, QC weights."""
+    """``selection.npz``, which frames trained (for figures): timestamps, trajectory, force, masks, QC weights,
+    and each frame's image centre in world mm (``frame_centres_mm [N, 3]``: where the sweep runs)."""
+    h, w = sweep.image_shape
+    centres = (np.asarray(sweep.W_T_I) @ np.array([(w - 1) / 2.0, (h - 1) / 2.0, 0.0, 1.0]))[:, :3]
     arrays = {"timestamps": sweep.timestamps, "train_mask": train_mask, "holdout_mask": held,
-              "semantic_weight": semantic_weight}
+              "semantic_weight": semantic_weight, "frame_centres_mm": centres}
     if sweep.trajectory is not None:
         arrays["trajectory"] = sweep.trajectory
     if sweep.force is not None:

@@ -92,9 +92,11 @@ def mesh_figure(meshes: dict) -> tuple[go.Figure, dict[str, float]]:
 
 
 def sweep_axis(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray] | None) -> int:
-    """The grid axis the sweep runs along: the trajectory's largest excursion, else the longest axis."""
-    if selection is not None and "trajectory" in selection:
-        return int(np.argmax(np.ptp(selection["trajectory"], axis=0)))
+    """The grid axis the sweep runs along: the largest excursion of the probe's trajectory or of the frames'
+    centres, else (a run written before 2026-12-24 from a recording) the grid's longest axis."""
+    for key in ("trajectory", "frame_centres_mm"):
+        if selection is not None and key in selection:
+            return int(np.argmax(np.ptp(selection[key], axis=0)))
     return int(np.argmax(np.asarray(fields["inr"].shape[1:]) * fields["spacing_mm"]))
 
 
@@ -110,21 +112,27 @@ def _isolines(vol2d: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> tuple[list, 
     return px, py
 
 
-def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray] | None) -> go.Figure:
+def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray] | None,
+                 labels: bool = True) -> go.Figure:
     """Slices across the sweep through the intensity and the INR's label probability, with the 0.5 contours
     of the truth, the INR and compounding on both; a slider walks along the sweep. Images are sent as
-    grey levels 0-255 (a byte's precision is all a screen shows) and contours as polylines."""
+    grey levels 0-255 (a byte's precision is all a screen shows) and contours as polylines. Without
+    ``labels`` (a recording without masks) the intensity alone."""
     axis = sweep_axis(fields, selection)
     inr = np.moveaxis(fields["inr"][0], axis, 0)
     vols = {k: np.moveaxis(fields[k], axis, 0) for k in ("truth", "compounding") if k in fields}
     vols["inr"] = inr
     intensity = np.moveaxis(fields["intensity"], axis, 0) if "intensity" in fields else None
+    if not labels:
+        if intensity is None:
+            raise ValueError("no intensity volume in fields.npz (written by runs since 2026-12-24) and no labels")
+        vols = {}
     sp = np.delete(np.asarray(fields["spacing_mm"], float), axis)
     org = np.delete(np.asarray(fields["origin_mm"], float), axis)
     n = inr.shape[0]
     idx = np.unique(np.linspace(0, n - 1, min(n, MAX_SLICES)).round().astype(int))
-    panels = [("intensity", intensity), ("label probability (INR)", inr)] if intensity is not None else \
-        [("label probability (INR)", inr)]
+    panels = [("intensity", intensity)] if intensity is not None else []
+    panels += [("label probability (INR)", inr)] if labels else []
     fig = make_subplots(rows=1, cols=len(panels), subplot_titles=[p for p, _ in panels], horizontal_spacing=0.08)
     h, w = inr.shape[1:]  # the slice's first axis runs across the picture, its second up it
     xs, ys = org[0] + sp[0] * np.arange(h), org[1] + sp[1] * np.arange(w)
@@ -173,7 +181,7 @@ def loss_figure(history: list[dict], kept_step: int | None) -> go.Figure:
     steps = [h["step"] for h in history]
     fig = go.Figure()
     for key, name in (("loss", "total"), ("mse", "intensity (MSE)"), ("ce", "label (cross-entropy)")):
-        if all(key in h for h in history):
+        if all(key in h for h in history) and any(h[key] > 0 for h in history):  # no masks: no label loss
             fig.add_trace(go.Scatter(x=steps, y=[h[key] for h in history], mode="lines+markers", name=name))
     if kept_step is not None:
         fig.add_vline(x=kept_step, line_dash="dash", annotation_text="kept", line_color="#888")

@@ -96,8 +96,9 @@ def run_report_html(run: RunFiles) -> str:
             return _figure(fig, "meshes") + f"<p>faces shown (decimated for display only): {shown}</p>"
         body.append(_section("Meshes (coloured by distance to the truth)", meshes))
     if run.fields is not None:
+        labels = not (run.metrics or {}).get("mesh_skipped")
         body.append(_section("Slices along the sweep", lambda: _figure(
-            figures.slice_figure(run.fields, sel), "slices")))
+            figures.slice_figure(run.fields, sel, labels), "slices")))
     if run.history:
         kept = (run.metrics or {}).get("kept_step")
         if kept is None and "kept_epoch" in (run.metrics or {}):
