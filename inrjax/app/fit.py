@@ -47,6 +47,8 @@ def fingerprint(cfg: Config, sweep: Sweep, motion: MotionConfig | None) -> dict[
     h = hashlib.sha256()
     for a in (sweep.frames, sweep.labels, sweep.W_T_I):
         h.update(np.ascontiguousarray(a).tobytes())
+    if sweep.pixel_mask is not None:  # the pixels the fit trains on (a PLUS config's fan)
+        h.update(np.ascontiguousarray(sweep.pixel_mask).tobytes())
     out = {"inr": dataclasses.asdict(cfg.inr), "train": dataclasses.asdict(cfg.train), "seed": cfg.seed,
            "seeds": cfg.seeds, "data": dataclasses.asdict(cfg.data), "data_sha256": h.hexdigest()}
     if motion is not None:
