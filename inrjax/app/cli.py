@@ -60,7 +60,8 @@ def _main(cfg: DictConfig) -> float | None:
     except (NonFiniteLossError, run_lib.LabelCollapsedError) as e:
         _fail(3, e)
     print(f"\ninrjax run '{typed.experiment}' -> {out_dir}\n{summary_table(metrics)}")
-    print(f"report: {Path(out_dir) / 'report.html'}")
+    if (Path(out_dir) / "report.html").exists():  # not where plotly is missing (the run logged why)
+        print(f"report: {Path(out_dir) / 'report.html'}")
     log.info("outputs in %s", out_dir)
     return metrics.get("radius_error_mm")
 

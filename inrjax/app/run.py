@@ -30,13 +30,13 @@ from inrjax.io import figures, writers
 from inrjax.io.checkpoints import CheckpointStore
 from inrjax.io.results import environment, write_json
 from inrjax.mesh.extract import extract_mesh
-from inrjax.report import write_run_report
-from inrjax.metrics.holdout import equivalent_radius_mm, evaluate_holdout
+from inrjax.metrics.holdout import equivalent_radius_mm, holdout_scores, predict_held_out
 from inrjax.metrics.holdout_images import holdout_image_scores
 from inrjax.metrics.pose_error import refined_pose_errors
 from inrjax.metrics.scoring import score_methods
 from inrjax.metrics.seeds import seed_summary
 from inrjax.metrics.truth import truth_max_diameter, truth_probability
+from inrjax.report import write_run_report
 from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.fields import sample_seeds
 from inrjax.sampling.grid import Grid
@@ -178,7 +178,10 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
     metrics.update(label_head_check(history, labels, train_mask, p.semantic_weight, fan))
     # each seed's poses as its corrections (pose refinement, breathing) imply
     poses = [fit.corrections.corrected_poses(st.kept_params, p.data, sweep.W_T_I) for st in states]
-    metrics.update(seed_summary([evaluate_holdout(fit.apply, st, sweep, p.held, W) for st, W in zip(states, poses)]))
+    # each seed's field at the held-out frames, once: scored here and, as images, against compounding below
+    held_fields = [predict_held_out(fit.apply, st, sweep, p.held, W) if p.held.any() else None
+                   for st, W in zip(states, poses)]
+    metrics.update(seed_summary([holdout_scores(sweep, p.held, *f) if f else {} for f in held_fields]))
     if breath is not None:
         metrics.update(motion_metrics(states, breath, train_mask, truth.motion_w))
     metrics.update(correction_metrics(fit, states, p.data, train_mask))
@@ -225,8 +228,9 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
         metrics.update(scores)
     else:
         metrics["mesh_skipped"] = "the sweep has no masks (labels all background): no surface to mesh"
-    if cfg.baseline.enabled:  # held-out frames as images: the INR against compounding resliced, same pixels
-        for method, values in holdout_image_scores(fit.apply, states, sweep, train_mask, p.held, poses).items():
+    if cfg.baseline.enabled and p.held.any():  # held-out frames as images: the INR against compounding resliced
+        images = holdout_image_scores(sweep, train_mask, p.held, poses[0], [f[0] for f in held_fields])
+        for method, values in images.items():
             metrics.setdefault("methods", {}).setdefault(method, {}).update(values)
 
     # Figures and the record.
@@ -242,7 +246,7 @@ def finish(p: Prepared, fit: Fit, states: list[FitState], history: list[dict[str
     write_json(out / "metrics.json", metrics)
     write_json(out / "history.json", history)
     try:
-        log.info("report: %s", write_run_report(out))
+        write_run_report(out)
     except ImportError as e:  # plotly absent (the GPU machine): the run's files stand, rebuild it elsewhere
         log.warning("report.html not written (%s): python -m inrjax.report %s", e, out)
     return metrics

@@ -24,7 +24,6 @@ TABLE_COLUMNS = (
 )
 
 
-
 COHORT_KEYS = ("laplacian_mean_mm", "assd_mm", "hd95_mm", "dice", "diameter_error_mm")
 
 

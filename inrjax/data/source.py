@@ -7,15 +7,12 @@ is run by the application (:mod:`inrjax.app.simulate`): the core does not import
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
-
-import numpy as np
 
 from inrjax import settings
 from inrjax.data import synthetic, temporal
-from inrjax.data.frames import read_frame_folder, read_stack
+from inrjax.data.frames import read_frame_folder, read_masks
 from inrjax.data.sweeps import load_sweep
-from inrjax.types import Sweep, SweepError, Truth
+from inrjax.types import Sweep, Truth
 
 KINDS = ("synthetic", "npz", "plus", "frames", "sim")
 
@@ -118,14 +115,3 @@ def _read(cfg: DataConfig) -> tuple[Sweep, Truth]:
         return read_frame_folder(cfg.path, cfg.probe, cfg.masks), Truth()
     raise settings.SettingError(f"data.kind={cfg.kind!r}: the simulator's sweeps are loaded by inrjax.app.simulate")
 
-
-def read_masks(path: str, shape: tuple[int, ...]) -> np.ndarray:
-    """``[N, H, W]`` int32 labels (pixels > 0: class 1) of a PLUS recording from a second sequence file
-    (``.mha``/``.mhd``/``.nrrd``) or a folder / stack of label images; refused unless of ``shape``."""
-    from inrjax.data.plus import read_sequence
-
-    p = Path(path)
-    masks = read_sequence(p).frames if p.name.lower().endswith((".mha", ".mhd", ".nrrd")) else read_stack(p)
-    if masks.shape != tuple(shape):
-        raise SweepError(f"{p}: masks of shape {list(masks.shape)} (N, H, W) for frames of {list(shape)}")
-    return (masks > 0).astype(np.int32)

@@ -12,8 +12,7 @@ import numpy as np
 from skimage.metrics import structural_similarity
 
 from inrjax.baselines.compounding.reslice import compound_intensity, reslice
-from inrjax.data import calibration, synthetic
-from inrjax.sampling.grid import evaluate_points
+from inrjax.data import calibration
 from inrjax.types import Sweep
 
 
@@ -54,30 +53,25 @@ def compounding_prediction(sweep: Sweep, train_mask: np.ndarray, held: np.ndarra
     return pred, cover
 
 
-def inr_prediction(fit_apply, state, sweep: Sweep, held: np.ndarray, W_T_I: np.ndarray) -> np.ndarray:
-    """The INR's intensity ``[K, H, W]`` at the held-out frames' pixels (poses ``W_T_I [N, 4, 4]``; 0 outside the
-    data mask)."""
-    mask = calibration.data_mask(sweep)
-    pts = synthetic.frame_world_points(W_T_I[held], *sweep.image_shape)[:, mask].reshape(-1, 3)
-    ip, _ = evaluate_points(fit_apply, state.kept_params, (pts - np.asarray(state.center_mm))
-                            / np.asarray(state.half_extent_mm))
-    out = np.zeros((int(held.sum()), *mask.shape), np.float32)
-    out[:, mask] = np.asarray(ip).reshape(int(held.sum()), -1)
-    return out
-
-
-def holdout_image_scores(fit_apply, states, sweep: Sweep, train_mask: np.ndarray, held: np.ndarray,
-                         poses: list[np.ndarray]) -> dict[str, dict[str, float]]:
-    """``{"inr": {...}, "compounding": {...}}``: ``holdout_psnr_db``, ``holdout_ssim`` on the held-out frames'
-    pixels compounding covers (the INR's: mean over the seeds, with ``_std``), and ``holdout_pixels``.
-    ``poses``: each seed's corrected poses; compounding uses seed 0's."""
-    held = held & sweep.valid
-    if not held.any():
+def holdout_image_scores(sweep: Sweep, train_mask: np.ndarray, held: np.ndarray, W_T_I: np.ndarray,
+                         inr_intensity: list[np.ndarray]) -> dict[str, dict[str, float]]:
+    """``{"inr": {...}, "compounding": {...}}``: ``holdout_psnr_db``, ``holdout_ssim`` on the valid held-out
+    frames' (``held [N]``) pixels compounding covers (the INR's: mean over the seeds, with ``_std``), and
+    ``holdout_pixels``. ``inr_intensity``: each seed's prediction of the ``held`` frames' data pixels
+    (:func:`inrjax.metrics.holdout.predict_held_out`, ``[K, P]``); ``W_T_I``: seed 0's corrected poses,
+    which compounding uses."""
+    use = held & sweep.valid
+    if not use.any():
         return {}
-    pred, cover = compounding_prediction(sweep, train_mask, held, poses[0])
-    target = sweep.frames[held]
+    pred, cover = compounding_prediction(sweep, train_mask, use, W_T_I)
+    target = sweep.frames[use]
     c_psnr, c_ssim = psnr_ssim(pred, target, cover)
-    per_seed = [psnr_ssim(inr_prediction(fit_apply, st, sweep, held, W), target, cover) for st, W in zip(states, poses)]
+    mask, valid = calibration.data_mask(sweep), sweep.valid[held]
+    per_seed = []
+    for intensity in inr_intensity:
+        image = np.zeros(target.shape, np.float32)
+        image[:, mask] = intensity[valid]
+        per_seed.append(psnr_ssim(image, target, cover))
     psnr, ssim = np.array(per_seed).T
     inr = {"holdout_psnr_db": float(psnr.mean()), "holdout_ssim": float(ssim.mean())}
     if len(per_seed) > 1:

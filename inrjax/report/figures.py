@@ -159,7 +159,7 @@ def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray]
     for s, i in enumerate(idx):
         vis = [bool(starts[s] <= t < starts[s + 1]) for t in range(total)]
         steps.append(dict(method="restyle", args=[{"visible": vis}],
-                          label=f"{org_along(fields, axis) + i * fields['spacing_mm'][axis]:.0f}"))
+                          label=f"{fields['origin_mm'][axis] + i * fields['spacing_mm'][axis]:.0f}"))
     mid = len(idx) // 2
     for t in range(starts[mid], starts[mid + 1]):
         fig.data[t].visible = True
@@ -169,10 +169,6 @@ def slice_figure(fields: dict[str, np.ndarray], selection: dict[str, np.ndarray]
     for c in range(1, len(panels) + 1):
         fig.update_yaxes(scaleanchor=f"x{'' if c == 1 else c}", row=1, col=c)
     return fig
-
-
-def org_along(fields: dict[str, np.ndarray], axis: int) -> float:
-    return float(np.asarray(fields["origin_mm"])[axis])
 
 
 def loss_figure(history: list[dict], kept_step: int | None) -> go.Figure:

@@ -6,6 +6,7 @@ Layout (names are fixed; only the frames and the poses are required)::
       or frames.npy [N, H, W] | frames.nii[.gz] [W, H, N] | frames.tif[f] (a multi-page stack)
     poses.npy [N, 4, 4] | poses.txt | poses.csv   a 4x4 a frame (16 numbers a row in text)
     masks/ ... or masks.npy | masks.nii[.gz] | masks.tif[f]   optional labels, same layout and size
+      (or ``masks=`` a second PLUS sequence)
     timestamps.npy | timestamps.txt | timestamps.csv     optional, s, one a frame
     probe.yaml                           the probe and the poses' convention (:mod:`.probe_file`)
 
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from inrjax.data.frames.probe_file import ProbeFile, read_probe_file
+from inrjax.data.plus.sequence import read_sequence
 from inrjax.types import Sweep, SweepError
 
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff")
@@ -97,6 +99,17 @@ def read_stack(path: Path) -> np.ndarray:
     return _scaled(arr, path)
 
 
+def read_masks(path: str | os.PathLike, shape: tuple[int, ...], frames_of: str | os.PathLike | None = None) -> np.ndarray:
+    """``[N, H, W]`` int32 labels (pixels > 0: class 1) from a folder of label images, a stack file or a second
+    PLUS sequence (``.mha``/``.mhd``/``.nrrd``); refused unless of the frames' ``shape`` (read from ``frames_of``)."""
+    p = Path(path)
+    masks = read_sequence(p).frames if p.name.lower().endswith((".mha", ".mhd", ".nrrd")) else read_stack(p)
+    if masks.shape != tuple(shape):
+        raise SweepError(f"{p}: masks of shape {list(masks.shape)} (N, H, W) for frames of {list(shape)}"
+                         + (f" ({frames_of})" if frames_of is not None else ""))
+    return (masks > 0).astype(np.int32)
+
+
 def read_poses(path: Path, probe: ProbeFile) -> np.ndarray:
     """``[N, 4, 4]`` float64 probe -> world mm, in the probe file's convention, projected onto SO(3)."""
     try:
@@ -167,13 +180,7 @@ def read_frame_folder(folder: str | os.PathLike, probe: str | os.PathLike | None
         raise SweepError(f"{poses_path}: {len(W_T_U)} poses for the {n} frames of {frames_path}")
     if masks is None:
         masks = folder / "masks" if (folder / "masks").is_dir() else _find(folder, "masks", STACK_SUFFIXES)
-    labels = np.zeros((n, h, w), np.int32)
-    if masks is not None:
-        mask_stack = read_stack(Path(masks))
-        if mask_stack.shape != frames.shape:
-            raise SweepError(f"{masks}: masks of shape {list(mask_stack.shape)} (N, H, W) for frames of "
-                             f"{list(frames.shape)} ({frames_path})")
-        labels = (mask_stack > 0).astype(np.int32)
+    labels = np.zeros((n, h, w), np.int32) if masks is None else read_masks(masks, frames.shape, frames_path)
     ts_path = _find(folder, "timestamps", (".npy", ".txt", ".csv"))
     if ts_path is not None:
         try:
