@@ -17,7 +17,7 @@ from inrjax.inr.loop import run_fit
 from inrjax.inr.motion_start import starting_motion
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import Hyper, TrainConfig, make_fit
-from inrjax.io.checkpoints import CheckpointStore
+from tests.inr.fit_checks import resume_is_exact, vmapped_seeds_equal_separate_fits
 
 TINY = ModelConfig(num_freqs=3, depth=2, width=32)
 TRAIN = TrainConfig(batch="pixels", batch_size=128, steps=40, steps_per_chunk=10)
@@ -95,17 +95,8 @@ def test_nonrigid_fit_seeds_vmap_and_resume_exactly(tmp_path):
     nonrigid = motion_lib.MotionConfig(nonrigid=True)
     fit = make_fit(TINY, TRAIN, sweep.num_frames, sweep.image_shape, motion=nonrigid)
     hyper = Hyper.from_config(TRAIN, nonrigid)
-    keys = [jax.random.PRNGKey(s) for s in range(2)]
-    singles = [run_fit(fit, data, k, hyper, progress=False)[0].params for k in keys]
-    stack = lambda *xs: jnp.stack(xs)  # noqa: E731
-    st, _ = run_fit(fit, jax.tree.map(stack, data, data), jnp.stack(keys), jax.tree.map(stack, hyper, hyper),
-                    cohort=True, progress=False)
-    for v in range(2):
-        jax.tree.map(lambda x, y: np.testing.assert_allclose(x[v], y, rtol=2e-4, atol=2e-5), st.params, singles[v])
-    store = lambda: CheckpointStore(tmp_path, {"motion": repr(nonrigid)})  # noqa: E731
-    run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store(), stop_after_chunks=2)
-    got, _ = run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store())
-    jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=0, atol=1e-6), got.params, singles[0])
+    singles = vmapped_seeds_equal_separate_fits(fit, data, hyper)
+    resume_is_exact(fit, data, hyper, tmp_path, {"motion": repr(nonrigid)}, singles[0])
 
 
 def test_oracle_maps_by_the_truth_and_learns_nothing():

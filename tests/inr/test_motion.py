@@ -24,6 +24,7 @@ from inrjax.inr.motion_start import starting_motion
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import Hyper, TrainConfig, make_fit
 from inrjax.io.checkpoints import CheckpointStore
+from tests.inr.fit_checks import vmapped_seeds_equal_separate_fits
 from inrjax.metrics.holdout import equivalent_radius_mm
 from inrjax.sampling.coverage import coverage_mask
 from inrjax.sampling.grid import sample_field
@@ -130,13 +131,7 @@ def test_frozen_correction_is_the_plain_model(batch):
 def test_motion_seeds_vmapped_equal_separate_fits():
     _, data, _, fit = _small("pixels")
     hyper = Hyper.from_config(SMALL_TRAIN["pixels"], motion_lib.MotionConfig())
-    keys = [jax.random.PRNGKey(s) for s in range(2)]
-    singles = [run_fit(fit, data, k, hyper, progress=False)[0].params for k in keys]
-    stack = lambda *xs: jnp.stack(xs)  # noqa: E731
-    st, _ = run_fit(fit, jax.tree.map(stack, data, data), jnp.stack(keys), jax.tree.map(stack, hyper, hyper),
-                    cohort=True, progress=False)
-    for v in range(2):
-        jax.tree.map(lambda x, y: np.testing.assert_allclose(x[v], y, rtol=2e-4, atol=2e-5), st.params, singles[v])
+    vmapped_seeds_equal_separate_fits(fit, data, hyper)
 
 
 def test_motion_fit_resumes_exactly(tmp_path):

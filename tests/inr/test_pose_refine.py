@@ -21,7 +21,7 @@ from inrjax.inr.loop import run_fit
 from inrjax.inr.pose_refine import PoseRefineConfig
 from inrjax.inr.siren import ModelConfig
 from inrjax.inr.train import Hyper, TrainConfig, make_fit
-from inrjax.io.checkpoints import CheckpointStore
+from tests.inr.fit_checks import resume_is_exact, vmapped_seeds_equal_separate_fits
 from inrjax.metrics.pose_error import pose_errors
 from inrjax.settings import SettingError
 
@@ -161,18 +161,9 @@ def test_refinement_seeds_vmap_and_resume_exactly(tmp_path):
     data = make_fit_data(sweep)
     fit = make_fit(dataclasses.replace(TINY, pose_refine=POSE), TRAIN, sweep.num_frames, sweep.image_shape)
     hyper = Hyper.from_config(TRAIN, None, POSE)
-    keys = [jax.random.PRNGKey(s) for s in range(2)]
-    singles = [run_fit(fit, data, k, hyper, progress=False)[0].params for k in keys]
+    singles = vmapped_seeds_equal_separate_fits(fit, data, hyper)
     assert np.abs(np.asarray(singles[0]["pose"]["xi"])).max() > 1e-4
-    stack = lambda *xs: jnp.stack(xs)  # noqa: E731
-    st, _ = run_fit(fit, jax.tree.map(stack, data, data), jnp.stack(keys), jax.tree.map(stack, hyper, hyper),
-                    cohort=True, progress=False)
-    for v in range(2):
-        jax.tree.map(lambda x, y: np.testing.assert_allclose(x[v], y, rtol=2e-4, atol=2e-5), st.params, singles[v])
-    store = lambda: CheckpointStore(tmp_path, {"pose": repr(POSE)})  # noqa: E731
-    run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store(), stop_after_chunks=2)
-    got, _ = run_fit(fit, data, keys[0], hyper, progress=False, checkpoints=store())
-    jax.tree.map(lambda x, y: np.testing.assert_allclose(x, y, rtol=0, atol=1e-6), got.params, singles[0])
+    resume_is_exact(fit, data, hyper, tmp_path, {"pose": repr(POSE)}, singles[0])
 
 
 def test_coarse_to_fine_fit_starts_on_the_raw_coordinates():
